@@ -1,0 +1,80 @@
+"""The ``scara-view`` command: one click group, one module per sub-command."""
+
+from __future__ import annotations
+
+import functools
+import sys
+
+import click
+
+from .. import __version__
+
+
+class UserError(click.ClickException):
+    """An error the user can fix; printed as one line, exit code 2."""
+
+    exit_code = 2
+
+
+def friendly_errors(fn):
+    """Turn input errors into one-line messages instead of tracebacks."""
+    from ..session.errors import SessionError
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except (click.ClickException, click.Abort, KeyboardInterrupt):
+            raise
+        except SessionError as e:
+            raise UserError(str(e)) from None
+        except FileExistsError as e:
+            raise UserError(str(e)) from None
+        except (ValueError, OSError) as e:
+            raise UserError(f"{type(e).__name__}: {e}") from None
+
+    return wrapper
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+@click.version_option(__version__, prog_name="scara-view")
+def cli():
+    """Replay recorded SCARA-arm sessions through marker detectors and trackers,
+    and inspect every step in Rerun.
+
+    \b
+    Start with the bundled demo:
+      scara-view info sessions/demo        what a session holds, and its problems
+      scara-view replay sessions/demo      detect, track, compute joint angles, log to Rerun
+    """
+
+
+def _add_commands():
+    import importlib
+
+    for mod, name in [
+        ("info", "info"),
+        ("simulate", "simulate"),
+        ("calibrate", "calibrate"),
+        ("replay", "replay"),
+        ("compare", "compare"),
+        ("report", "report"),
+    ]:
+        try:
+            module = importlib.import_module(f"{__package__}.{mod}")
+        except ModuleNotFoundError as e:
+            if e.name == f"{__package__}.{mod}":
+                continue  # command not built yet
+            raise
+        cli.add_command(getattr(module, name))
+
+
+_add_commands()
+
+
+def main():
+    cli(prog_name="scara-view")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

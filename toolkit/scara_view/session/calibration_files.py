@@ -1,0 +1,137 @@
+"""``calibration/camera.yaml`` and ``calibration/plane.yaml`` (OpenCV FileStorage YAML).
+
+Both are read with ``cv2.FileStorage``, which also reads the ``%YAML:1.0``
+files of OpenCV 4.x. Writes are atomic: a temporary file in the same folder
+is renamed over the target, so a crash never leaves half a calibration.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..geometry.camera import CameraModel
+from ..geometry.plane import PlaneHomography
+from .errors import SessionError
+
+
+def _open_read(path: Path) -> cv2.FileStorage:
+    if not path.is_file():
+        raise SessionError(path, "file does not exist")
+    try:
+        fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_FORMAT_YAML)
+    except cv2.error as e:
+        raise SessionError(path, f"not OpenCV FileStorage YAML ({e.err})") from None
+    if not fs.isOpened():
+        raise SessionError(path, "cannot be read as OpenCV FileStorage YAML")
+    return fs
+
+
+def _matrix(fs, path, key, shape=None) -> np.ndarray:
+    node = fs.getNode(key)
+    if node.empty():
+        raise SessionError(path, f"missing required field '{key}'")
+    m = node.mat()
+    if m is None:
+        raise SessionError(path, f"'{key}' is not an !!opencv-matrix")
+    m = np.asarray(m, dtype=np.float64)
+    if shape is not None and m.shape != shape:
+        raise SessionError(path, f"'{key}' must be {shape[0]}x{shape[1]}, got {m.shape}")
+    if not np.isfinite(m).all():
+        raise SessionError(path, f"'{key}' has values that are not finite")
+    return m
+
+
+def _real(fs, key, default=float("nan")) -> float:
+    node = fs.getNode(key)
+    return default if node.empty() else float(node.real())
+
+
+def read_camera(path) -> CameraModel:
+    """Read ``camera.yaml`` into a `CameraModel`."""
+    path = Path(path)
+    fs = _open_read(path)
+    try:
+        model_node = fs.getNode("camera_model")
+        model = "fisheye" if model_node.empty() else model_node.string()
+        if model not in ("fisheye", "pinhole"):
+            raise SessionError(path, f"'camera_model' must be fisheye or pinhole, got {model!r}")
+        w, h = fs.getNode("image_width"), fs.getNode("image_height")
+        if w.empty() or h.empty():
+            raise SessionError(path, "missing required field 'image_width' / 'image_height'")
+        size = (int(w.real()), int(h.real()))
+        K = _matrix(fs, path, "camera_matrix", (3, 3))
+        D = _matrix(fs, path, "distortion_coefficients").ravel()
+        rms = _real(fs, "rms_px")
+    finally:
+        fs.release()
+    try:
+        return CameraModel(model, K, D, size, rms)
+    except ValueError as e:
+        raise SessionError(path, str(e)) from None
+
+
+def read_plane(path) -> PlaneHomography:
+    """Read ``plane.yaml`` into a `PlaneHomography`."""
+    path = Path(path)
+    fs = _open_read(path)
+    try:
+        H = _matrix(fs, path, "world_to_normalized", (3, 3))
+        rms = _real(fs, "rms_mm")
+    finally:
+        fs.release()
+    try:
+        return PlaneHomography(H, rms)
+    except ValueError as e:
+        raise SessionError(path, str(e)) from None
+
+
+def _atomic_write(path: Path, write) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=".yaml", dir=path.parent)
+    os.close(fd)
+    try:
+        fs = cv2.FileStorage(tmp, cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_FORMAT_YAML)
+        try:
+            write(fs)
+        finally:
+            fs.release()
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_camera(path, camera: CameraModel, extra: dict | None = None) -> None:
+    """Write ``camera.yaml`` atomically. `extra` adds scalar or matrix fields."""
+
+    def write(fs):
+        fs.write("image_width", int(camera.width))
+        fs.write("image_height", int(camera.height))
+        fs.write("camera_model", camera.model)
+        fs.write("camera_matrix", camera.K)
+        fs.write("distortion_coefficients", camera.D.reshape(1, -1))
+        if np.isfinite(camera.rms_px):
+            fs.write("rms_px", float(camera.rms_px))
+        for k, v in (extra or {}).items():
+            fs.write(k, v)
+
+    _atomic_write(Path(path), write)
+
+
+def write_plane(path, plane: PlaneHomography, extra: dict | None = None) -> None:
+    """Write ``plane.yaml`` atomically."""
+
+    def write(fs):
+        fs.write("world_to_normalized", plane.world_to_normalized)
+        if np.isfinite(plane.rms_mm):
+            fs.write("rms_mm", float(plane.rms_mm))
+        for k, v in (extra or {}).items():
+            fs.write(k, v)
+
+    _atomic_write(Path(path), write)

@@ -1,0 +1,336 @@
+"""``session.toml``: the manifest of a session, loaded into frozen dataclasses and validated.
+
+Every check raises `SessionError` naming the file, the field and what is wrong,
+so a user can fix a hand-written manifest from the message alone.
+"""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SessionError
+
+FORMAT_VERSION = 1
+ROLES = ("base", "elbow", "tip")
+TARGET_KINDS = ("charuco", "chessboard")
+CAMERA_MODELS = ("fisheye", "pinhole")
+_NAME_RE = re.compile(r"^[a-z0-9_]+$")
+
+
+@dataclass(frozen=True)
+class MarkerSpec:
+    """One coloured sphere on the arm.
+
+    ``hsv_ranges`` is a tuple of ``(low, high)`` OpenCV HSV triples (H 0-179);
+    a pixel is the marker's colour when it lies in any of them (red wraps hue).
+    """
+
+    name: str
+    role: str
+    diameter_mm: float
+    hsv_ranges: tuple[tuple[tuple[int, int, int], tuple[int, int, int]], ...]
+
+    def hsv_array(self) -> np.ndarray:
+        """``(R, 2, 3)`` uint8 array of the ranges, for ``cv2.inRange``."""
+        return np.asarray(self.hsv_ranges, dtype=np.uint8).reshape(-1, 2, 3)
+
+
+@dataclass(frozen=True)
+class TargetSpec:
+    """A calibration target (``[calibration.intrinsics]`` or ``[calibration.plane]``)."""
+
+    kind: str
+    squares: tuple[int, int]
+    square_mm: float
+    marker_mm: float | None = None
+    dictionary: str | None = None
+    board_to_world: np.ndarray | None = None  # (2, 3), plane target only
+    marker_plane_offset_mm: float = 0.0
+    corner0_near_px: tuple[float, float] | None = None
+
+    @property
+    def inner_corners(self) -> tuple[int, int]:
+        """Inner corners along x and y: ``squares - 1``."""
+        return (self.squares[0] - 1, self.squares[1] - 1)
+
+
+@dataclass(frozen=True)
+class Manifest:
+    """The parsed ``session.toml``."""
+
+    path: Path
+    name: str
+    description: str
+    camera_model: str
+    fps: float | None
+    link_lengths_mm: tuple[float, float]
+    markers: tuple[MarkerSpec, ...]
+    counts_per_rev: tuple[float, float] | None = None
+    zero_counts: tuple[float, float] = (0.0, 0.0)
+    video: str | None = None
+    intrinsics_target: TargetSpec | None = None
+    plane_target: TargetSpec | None = None
+    raw: dict | None = None
+
+    @property
+    def root(self) -> Path:
+        return self.path.parent
+
+    def marker(self, role: str) -> MarkerSpec:
+        """The marker with a role (``base``, ``elbow`` or ``tip``)."""
+        for m in self.markers:
+            if m.role == role:
+                return m
+        raise KeyError(role)
+
+    @property
+    def marker_names(self) -> tuple[str, ...]:
+        return tuple(m.name for m in self.markers)
+
+
+def _num(path, d, key, where, *, positive=False, default=None, required=True):
+    if key not in d:
+        if required and default is None:
+            raise SessionError(path, f"missing required field '{key}'", where)
+        return default
+    v = d[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
+        raise SessionError(path, f"'{key}' must be a number, got {v!r}", where)
+    if positive and v <= 0:
+        raise SessionError(path, f"'{key}' must be positive, got {v!r}", where)
+    return float(v)
+
+
+def _pair(path, v, key, where, *, integer=False, positive=True):
+    ok = isinstance(v, list) and len(v) == 2 and all(
+        isinstance(x, (int, float)) and not isinstance(x, bool) for x in v
+    )
+    if ok and integer:
+        ok = all(float(x).is_integer() for x in v)
+    if ok and positive:
+        ok = all(x > 0 for x in v)
+    if not ok:
+        kind = "positive " if positive else ""
+        kind += "integers" if integer else "numbers"
+        raise SessionError(path, f"'{key}' must be a list of two {kind}, got {v!r}", where)
+    return (int(v[0]), int(v[1])) if integer else (float(v[0]), float(v[1]))
+
+
+def _hsv_ranges(path, v, where):
+    msg = "'hsv_ranges' must be a list of [low, high] pairs of [H, S, V] (H 0-179, S and V 0-255)"
+    if not isinstance(v, list) or not v:
+        raise SessionError(path, msg + f", got {v!r}", where)
+    out = []
+    for i, rng in enumerate(v):
+        if not (isinstance(rng, list) and len(rng) == 2):
+            raise SessionError(path, msg + f", got {rng!r}", f"{where}.hsv_ranges[{i}]")
+        triples = []
+        for j, trip in enumerate(rng):
+            if not (isinstance(trip, list) and len(trip) == 3 and all(
+                isinstance(x, int) and not isinstance(x, bool) for x in trip
+            )):
+                raise SessionError(path, msg + f", got {trip!r}", f"{where}.hsv_ranges[{i}][{j}]")
+            h, s, val = trip
+            if not (0 <= h <= 179 and 0 <= s <= 255 and 0 <= val <= 255):
+                raise SessionError(
+                    path, f"HSV {trip} out of range (H 0-179, S and V 0-255)",
+                    f"{where}.hsv_ranges[{i}][{j}]",
+                )
+            triples.append((h, s, val))
+        lo, hi = triples
+        if any(a > b for a, b in zip(lo, hi, strict=True)):
+            raise SessionError(
+                path, f"low {list(lo)} exceeds high {list(hi)} in some channel "
+                "(split a hue range that wraps into two ranges)", f"{where}.hsv_ranges[{i}]",
+            )
+        out.append((lo, hi))
+    return tuple(out)
+
+
+def _dictionary(path, name, where):
+    import cv2
+
+    if not isinstance(name, str) or not name.startswith("DICT_") or not hasattr(cv2.aruco, name):
+        known = sorted(n for n in dir(cv2.aruco) if n.startswith("DICT_"))
+        raise SessionError(
+            path, f"unknown ArUco dictionary {name!r}; known: {', '.join(known)}", where
+        )
+    return name
+
+
+def _target(path, d, where, *, plane: bool) -> TargetSpec:
+    if not isinstance(d, dict):
+        raise SessionError(path, "must be a table", where)
+    kind = d.get("kind")
+    if kind not in TARGET_KINDS:
+        raise SessionError(
+            path, f"'kind' must be one of {', '.join(TARGET_KINDS)}, got {kind!r}", where
+        )
+    if "squares" not in d:
+        raise SessionError(path, "missing required field 'squares'", where)
+    squares = _pair(path, d["squares"], "squares", where, integer=True)
+    if min(squares) < 2:
+        raise SessionError(path, f"'squares' must be at least [2, 2], got {list(squares)}", where)
+    square_mm = _num(path, d, "square_mm", where, positive=True)
+    marker_mm = dictionary = None
+    if kind == "charuco":
+        marker_mm = _num(path, d, "marker_mm", where, positive=True)
+        if marker_mm >= square_mm:
+            raise SessionError(
+                path, f"'marker_mm' ({marker_mm}) must be smaller than 'square_mm' ({square_mm})",
+                where,
+            )
+        if "dictionary" not in d:
+            raise SessionError(path, "missing required field 'dictionary'", where)
+        dictionary = _dictionary(path, d["dictionary"], f"{where}.dictionary")
+    b2w = None
+    offset = 0.0
+    near = None
+    if plane:
+        if "board_to_world" in d:
+            m = d["board_to_world"]
+            try:
+                b2w = np.asarray(m, dtype=np.float64)
+            except (TypeError, ValueError):
+                b2w = None
+            if b2w is None or b2w.shape != (2, 3) or not np.isfinite(b2w).all():
+                raise SessionError(
+                    path, f"'board_to_world' must be a 2x3 matrix of numbers, got {m!r}", where
+                )
+            if abs(np.linalg.det(b2w[:, :2])) < 1e-9:
+                raise SessionError(path, "'board_to_world' is singular", where)
+        else:
+            b2w = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+        offset = _num(path, d, "marker_plane_offset_mm", where, default=0.0, required=False)
+        if "corner0_near_px" in d:
+            near = _pair(path, d["corner0_near_px"], "corner0_near_px", where, positive=False)
+    return TargetSpec(kind, squares, square_mm, marker_mm, dictionary, b2w, offset, near)
+
+
+def load_manifest(path) -> Manifest:
+    """Load and validate ``session.toml``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The session folder or its ``session.toml``.
+
+    Raises
+    ------
+    SessionError
+        On any violation of the session format, naming the field.
+    """
+    path = Path(path)
+    if path.is_dir():
+        path = path / "session.toml"
+    if not path.is_file():
+        raise SessionError(path, "no session.toml here: is this a session folder?")
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as e:
+        raise SessionError(path, f"not valid TOML: {e}") from None
+    except UnicodeDecodeError:
+        raise SessionError(path, "not UTF-8 text") from None
+
+    fmt = raw.get("format")
+    if fmt is None:
+        raise SessionError(path, "missing required field 'format' (this reader knows format = 1)")
+    if fmt != FORMAT_VERSION:
+        raise SessionError(path, f"format {fmt!r} is not supported (this reader knows format = 1)",
+                           "format")
+
+    sess = raw.get("session", {})
+    if not isinstance(sess, dict):
+        raise SessionError(path, "must be a table", "[session]")
+    cam = raw.get("camera", {})
+    if not isinstance(cam, dict):
+        raise SessionError(path, "must be a table", "[camera]")
+    model = cam.get("model", "fisheye")
+    if model not in CAMERA_MODELS:
+        raise SessionError(
+            path, f"'model' must be one of {', '.join(CAMERA_MODELS)}, got {model!r}", "[camera]"
+        )
+    fps = _num(path, cam, "fps", "[camera]", positive=True, required=False)
+
+    arm = raw.get("arm")
+    if not isinstance(arm, dict):
+        raise SessionError(path, "missing required table [arm] (link_lengths_mm)")
+    if "link_lengths_mm" not in arm:
+        raise SessionError(path, "missing required field 'link_lengths_mm'", "[arm]")
+    links = _pair(path, arm["link_lengths_mm"], "link_lengths_mm", "[arm]")
+    cpr = None
+    zero = (0.0, 0.0)
+    if "counts_per_rev" in arm:
+        cpr = _pair(path, arm["counts_per_rev"], "counts_per_rev", "[arm]")
+    if "zero_counts" in arm:
+        zero = _pair(path, arm["zero_counts"], "zero_counts", "[arm]", positive=False)
+
+    mlist = raw.get("markers")
+    if not isinstance(mlist, list) or not mlist:
+        raise SessionError(path, "missing [[markers]]: one marker each for base, elbow and tip")
+    markers = []
+    for i, m in enumerate(mlist):
+        where = f"markers[{i}]"
+        if not isinstance(m, dict):
+            raise SessionError(path, "must be a table", where)
+        name = m.get("name")
+        if not isinstance(name, str) or not _NAME_RE.match(name):
+            raise SessionError(path, f"'name' must match [a-z0-9_]+, got {name!r}", where)
+        role = m.get("role")
+        if role not in ROLES:
+            raise SessionError(path, f"'role' must be one of {', '.join(ROLES)}, got {role!r}",
+                               where)
+        diameter = _num(path, m, "diameter_mm", where, positive=True)
+        if "hsv_ranges" not in m:
+            raise SessionError(path, "missing required field 'hsv_ranges'", where)
+        markers.append(MarkerSpec(name, role, diameter, _hsv_ranges(path, m["hsv_ranges"], where)))
+    for role in ROLES:
+        n = sum(m.role == role for m in markers)
+        if n != 1:
+            raise SessionError(
+                path, f"exactly one marker must have role '{role}', found {n}", "[[markers]]"
+            )
+    names = [m.name for m in markers]
+    if len(set(names)) != len(names):
+        raise SessionError(path, f"marker names must be unique, got {names}", "[[markers]]")
+    # Order the markers base, elbow, tip: everything downstream relies on it.
+    markers.sort(key=lambda m: ROLES.index(m.role))
+
+    video = None
+    fr = raw.get("frames")
+    if fr is not None:
+        if not isinstance(fr, dict):
+            raise SessionError(path, "must be a table", "[frames]")
+        video = fr.get("video")
+        if video is not None and (not isinstance(video, str) or not video):
+            raise SessionError(path, f"'video' must be a file name, got {video!r}", "[frames]")
+
+    calib = raw.get("calibration", {})
+    if not isinstance(calib, dict):
+        raise SessionError(path, "must be a table", "[calibration]")
+    intr = plane = None
+    if "intrinsics" in calib:
+        intr = _target(path, calib["intrinsics"], "[calibration.intrinsics]", plane=False)
+    if "plane" in calib:
+        plane = _target(path, calib["plane"], "[calibration.plane]", plane=True)
+
+    return Manifest(
+        path=path,
+        name=str(sess.get("name", path.parent.name)),
+        description=str(sess.get("description", "")),
+        camera_model=model,
+        fps=fps,
+        link_lengths_mm=links,
+        markers=tuple(markers),
+        counts_per_rev=cpr,
+        zero_counts=zero,
+        video=video,
+        intrinsics_target=intr,
+        plane_target=plane,
+        raw=raw,
+    )
