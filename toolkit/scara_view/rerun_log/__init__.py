@@ -1,0 +1,1 @@
+"""Rerun logging: sinks, entity paths, blueprints and per-frame logging."""
