@@ -59,6 +59,7 @@ def _add_commands():
         ("replay", "replay"),
         ("compare", "compare"),
         ("report", "report"),
+        ("plugins_cmd", "plugins"),
     ]:
         try:
             module = importlib.import_module(f"{__package__}.{mod}")

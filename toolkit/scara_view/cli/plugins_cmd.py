@@ -1,0 +1,36 @@
+"""``scara-view plugins``: what detectors, trackers and presets are installed."""
+
+from __future__ import annotations
+
+import click
+
+from .. import plugins as registry
+from ..pipeline.spec import PRESETS
+
+
+def _summary(cls) -> str:
+    doc = (cls.__doc__ or "").strip().splitlines()
+    return doc[0] if doc else ""
+
+
+@click.command("plugins")
+def plugins():
+    """List the registered detectors, trackers and pipeline presets.
+
+    Detectors and trackers are entry points in the groups ``scara_view.detectors``
+    and ``scara_view.trackers``: a package of your own adds one by declaring it
+    in its pyproject.toml (see docs/plugins.md).
+    """
+    for kind in ("detector", "tracker"):
+        click.echo(f"{kind}s:")
+        for name in registry.available(kind):
+            try:
+                cls = registry.load(kind, name)
+                click.echo(f"  {name:<14} {_summary(cls)}")
+            except Exception as e:  # a broken third-party plugin must not hide the others
+                click.echo(f"  {name:<14} (cannot be loaded: {type(e).__name__}: {e})")
+    click.echo("presets:")
+    for name, spec in PRESETS.items():
+        opts = ", ".join(f"{k}={v}" for k, v in spec.tracker_options.items())
+        click.echo(f"  {name:<14} {spec.detector}+{spec.tracker}"
+                   f"{f'({opts})' if opts else ''}, base {spec.base}")

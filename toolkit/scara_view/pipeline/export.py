@@ -1,0 +1,78 @@
+"""The estimates CSV of ``replay --export`` (contract: "Exported estimates").
+
+One row per frame and pipeline, frames in order, none skipped::
+
+    frame,file,t,pipeline,status,joint1,joint2,x_tip_mm,y_tip_mm,u_<m>,v_<m>,...,
+    status_<m>,reason_<m>,...
+
+Angles in radians, pixels raw. A value that could not be estimated is empty.
+The ``status_<m>`` / ``reason_<m>`` columns are this project's additions.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+from .estimate import FrameEstimate
+
+
+def export_columns(marker_names) -> list[str]:
+    cols = ["frame", "file", "t", "pipeline", "status", "joint1", "joint2", "x_tip_mm", "y_tip_mm"]
+    for m in marker_names:
+        cols += [f"u_{m}", f"v_{m}"]
+    for m in marker_names:
+        cols += [f"status_{m}", f"reason_{m}"]
+    return cols
+
+
+def _num(x) -> str:
+    x = float(x)
+    return "" if not math.isfinite(x) else repr(x)
+
+
+def estimate_row(est: FrameEstimate, marker_names) -> list[str]:
+    row = [str(est.index), est.file, repr(float(est.t)), est.pipeline, est.status,
+           _num(est.joint1), _num(est.joint2), _num(est.tip_world[0]), _num(est.tip_world[1])]
+    for m in marker_names:
+        me = est.markers.get(m)
+        uv = me.uv if me is not None else (math.nan, math.nan)
+        row += [_num(uv[0]), _num(uv[1])]
+    for m in marker_names:
+        me = est.markers.get(m)
+        row += [me.status if me else "lost", (me.reason if me else "")]
+    return row
+
+
+class EstimateWriter:
+    """Stream `FrameEstimate` rows to a CSV file (atomically renamed on close)."""
+
+    def __init__(self, path, marker_names):
+        self.path = Path(path)
+        self.marker_names = list(marker_names)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._tmp = self.path.with_name(f".{self.path.name}.partial")
+        self._fh = open(self._tmp, "w", newline="", encoding="utf-8")
+        self._w = csv.writer(self._fh)
+        self._w.writerow(export_columns(self.marker_names))
+
+    def write(self, est: FrameEstimate) -> None:
+        self._w.writerow(estimate_row(est, self.marker_names))
+
+    def close(self) -> None:
+        self._fh.close()
+        self._tmp.replace(self.path)
+
+    def abort(self) -> None:
+        self._fh.close()
+        self._tmp.unlink(missing_ok=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, *_):
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()

@@ -1,0 +1,106 @@
+"""Run pipelines over a session's frames in one streaming pass.
+
+`replay` decodes each frame once, hands it to every pipeline, and passes the
+estimates to any number of consumers (a Rerun logger, a CSV writer). What it
+keeps is one small record per frame and pipeline (`ReplayResult`), never the
+images.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..session.session import Session
+from .estimate import FrameEstimate
+from .run import Pipeline
+from .spec import PipelineSpec
+
+
+@dataclass
+class PipelineTrace:
+    """Per-frame results of one pipeline, as arrays (what evaluation needs)."""
+
+    name: str
+    key: str
+    frames: list[int] = field(default_factory=list)
+    t: list[float] = field(default_factory=list)
+    status: list[str] = field(default_factory=list)
+    joints: list[tuple[float, float]] = field(default_factory=list)
+    tip: list[tuple[float, float]] = field(default_factory=list)
+    marker_status: dict[str, list[str]] = field(default_factory=dict)
+    marker_reason: dict[str, list[str]] = field(default_factory=dict)
+
+    def add(self, est: FrameEstimate) -> None:
+        self.frames.append(est.index)
+        self.t.append(est.t)
+        self.status.append(est.status)
+        self.joints.append((est.joint1, est.joint2))
+        self.tip.append((float(est.tip_world[0]), float(est.tip_world[1])))
+        for name, me in est.markers.items():
+            self.marker_status.setdefault(name, []).append(me.status)
+            self.marker_reason.setdefault(name, []).append(me.reason)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {
+            "frame": np.asarray(self.frames, dtype=int),
+            "t": np.asarray(self.t, dtype=np.float64),
+            "status": np.asarray(self.status, dtype=object),
+            "joints": np.asarray(self.joints, dtype=np.float64).reshape(-1, 2),
+            "tip": np.asarray(self.tip, dtype=np.float64).reshape(-1, 2),
+        }
+
+
+@dataclass
+class ReplayResult:
+    """What a replay leaves behind besides its recording and export."""
+
+    session: Session
+    traces: list[PipelineTrace]
+    encoder: np.ndarray  # (N, 2) radians at the replayed frames' times
+    skipped: list[tuple[int, str]]  # frames that could not be decoded
+
+
+def build_pipelines(session: Session, specs: Sequence[PipelineSpec], **kwargs) -> list[Pipeline]:
+    """Instantiate pipelines for a session (calibration and annotations from the session)."""
+    ann = session.annotations if any(s.detector == "annotations" for s in specs) else None
+    return [Pipeline(s, session.manifest, session.image_size, camera=session.camera,
+                     plane=session.plane, annotations=ann, **kwargs) for s in specs]
+
+
+def replay(session: Session, pipelines: Sequence[Pipeline], *, start: int = 0,
+           stop: int | None = None, step: int = 1,
+           consumers: Sequence[Callable] = (), progress: Callable | None = None) -> ReplayResult:
+    """Stream a session's frames through every pipeline.
+
+    Parameters
+    ----------
+    session : Session
+    pipelines : sequence of Pipeline
+    start, stop, step : int
+        Which frames (like ``range``).
+    consumers : sequence of callables
+        Each called as ``consumer(frame, estimates, encoder)`` per frame.
+    progress : callable, optional
+        Called with ``(frame_index)`` after each frame.
+    """
+    traces = [PipelineTrace(p.spec.name, p.spec.key) for p in pipelines]
+    enc_all = session.encoder_angles()
+    encoder_rows = []
+    skipped = []
+    for frame in session.frames(start, stop, step):
+        enc = enc_all[frame.index]
+        encoder_rows.append(enc)
+        estimates = [p.step(frame) for p in pipelines]
+        for tr, est in zip(traces, estimates, strict=True):
+            tr.add(est)
+        if not frame.ok:
+            skipped.append((frame.index, frame.error or "unreadable"))
+        for consume in consumers:
+            consume(frame, estimates, enc)
+        if progress is not None:
+            progress(frame.index)
+    encoder = np.asarray(encoder_rows, dtype=np.float64).reshape(-1, 2)
+    return ReplayResult(session, traces, encoder, skipped)

@@ -1,0 +1,264 @@
+"""`Pipeline`: detector -> association -> tracker -> plane -> joint angles, one frame at a time.
+
+Per frame::
+
+    prior  = tracker.predict(t)                 # where each marker should be
+    hints  = windows around prior.uv            # search only there once locked
+    obs    = detector.detect(frame, hints)      # candidates per marker
+    obs   += detector.detect(frame, None, lost) # whole-frame search to re-acquire
+    obs    = associate(obs)                     # base fixed, |elbow-base| = L1, |tip-elbow| = L2
+    post   = tracker.update(obs)
+    angles = joint_angles(plane(camera^-1(post.uv)))
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import plugins
+from ..detectors.base import (
+    FRAME_UNREADABLE,
+    OUTSIDE_VIEW,
+    MarkerObservation,
+    SearchHint,
+)
+from ..geometry.camera import CameraModel
+from ..geometry.kinematics import joint_angles
+from ..geometry.plane import PlaneHomography
+from ..session.frames import Frame
+from ..session.manifest import Manifest
+from ..trackers.base import LOST, MEASURED, PREDICTED
+from .association import Constraint, candidates_world, choose
+from .estimate import NONE, FrameEstimate, MarkerEstimate
+from .spec import PipelineSpec
+
+# Detections of the base needed before `base="fixed"` stops looking for it.
+BASE_LOCK_FRAMES = 5
+
+
+def _sigma(cov) -> float:
+    cov = np.asarray(cov, dtype=np.float64)
+    if not np.isfinite(cov).all():
+        return np.inf
+    return float(np.sqrt(max(np.linalg.eigvalsh(cov).max(), 0.0)))
+
+
+class Pipeline:
+    """One detector + tracker pair over a session's frames.
+
+    Parameters
+    ----------
+    spec : PipelineSpec
+    manifest : Manifest
+        The session's markers and link lengths.
+    image_size : (int, int)
+        ``(width, height)`` of the raw frames.
+    camera : CameraModel, optional
+    plane : PlaneHomography, optional
+        Without both, pixels are tracked but no angles are computed.
+    annotations : dict, optional
+        ``annotations.csv`` contents, for the ``annotations`` detector.
+    search_sigmas : float
+        Half-size of a search window in prediction standard deviations.
+    """
+
+    def __init__(self, spec: PipelineSpec, manifest: Manifest, image_size, *,
+                 camera: CameraModel | None = None, plane: PlaneHomography | None = None,
+                 annotations=None, search_sigmas: float = 4.0, geometry_tol_mm: float | None = None):
+        self.spec = spec
+        self.manifest = manifest
+        self.camera = camera
+        self.plane = plane
+        self.image_size = tuple(image_size)
+        self.roles = {m.role: m.name for m in manifest.markers}
+        self.L1, self.L2 = manifest.link_lengths_mm
+        self.tol = geometry_tol_mm if geometry_tol_mm is not None else max(20.0, 0.06 * self.L1)
+        self.search_sigmas = search_sigmas
+        det_cls = plugins.load("detector", spec.detector)
+        det_opts = dict(spec.detector_options)
+        if getattr(det_cls, "uses_annotations", False):
+            det_opts.setdefault("annotations", annotations or {})
+        self.detector = det_cls(manifest.markers, self.image_size, camera, **det_opts)
+        trk_cls = plugins.load("tracker", spec.tracker)
+        self.tracked = [self.roles["elbow"], self.roles["tip"]]
+        if spec.base == "detected":
+            self.tracked.insert(0, self.roles["base"])
+        self.tracker = trk_cls(self.tracked, **spec.tracker_options)
+        self._base_sum = np.zeros(2)
+        self._base_n = 0
+        self._base_uv = None
+        self._last_status: dict[str, str] = {}
+        # Search windows are at least a few marker sizes and at most half the frame.
+        w, h = self.image_size
+        self._min_radius = 0.03 * max(w, h)
+        self._max_radius = 0.5 * max(w, h)
+
+    # -- base ---------------------------------------------------------------
+    def _base_world(self) -> np.ndarray:
+        if self.spec.base == "origin" or self._base_n == 0:
+            return np.zeros(2)
+        return self._base_sum / self._base_n
+
+    def _base_pixel(self):
+        if self._base_uv is not None:
+            return self._base_uv
+        if self.camera is not None and self.plane is not None:
+            return self.plane.world_to_pixel(self.camera, self._base_world())
+        return None
+
+    # -- one frame ----------------------------------------------------------
+    def step(self, frame: Frame) -> FrameEstimate:
+        """Process one frame; return the pipeline's estimate for it."""
+        names = self.roles
+        prior = self.tracker.predict(frame.t)
+        base_name = names["base"]
+        need_base = self.spec.base == "detected" or (
+            self.spec.base == "fixed" and self._base_n < BASE_LOCK_FRAMES
+        )
+        if not frame.ok:
+            obs = {m: MarkerObservation.miss(m, f"{FRAME_UNREADABLE}: {frame.error}")
+                   for m in self.tracked}
+            post = self.tracker.update(obs)
+            return self._finish(frame, prior, obs, post, events=[f"frame skipped: {frame.error}"])
+
+        hints = {}
+        for m in self.tracked:
+            p = prior.get(m)
+            if p is not None and p.status != LOST and np.all(np.isfinite(p.uv)):
+                r = np.clip(self.search_sigmas * _sigma(p.cov), self._min_radius, self._max_radius)
+                hints[m] = SearchHint(np.asarray(p.uv, dtype=np.float64), float(r))
+        wanted = list(self.tracked)
+        if need_base and base_name not in wanted:
+            wanted.insert(0, base_name)
+            bp = self._base_pixel()
+            if bp is not None and np.all(np.isfinite(bp)):
+                hints[base_name] = SearchHint(np.asarray(bp), 4 * self._min_radius)
+        obs = self.detector.detect(frame, hints, wanted)
+        # A marker that was not where the tracker said: search the whole frame.
+        retry = [m for m in wanted if m in hints and not obs[m].found]
+        if retry:
+            again = self.detector.detect(frame, None, retry)
+            for m in retry:
+                if again[m].found:
+                    obs[m] = again[m]
+                elif hints[m] is not None and self.camera is not None and not self.camera.in_view(
+                        hints[m].uv)[0]:
+                    obs[m] = MarkerObservation.miss(
+                        m, f"{OUTSIDE_VIEW}: predicted at ({hints[m].uv[0]:.0f}, "
+                           f"{hints[m].uv[1]:.0f}), outside the image", **again[m].extra)
+                else:
+                    obs[m] = again[m]
+        obs = self._associate(obs, prior, need_base)
+        post = self.tracker.update({m: obs[m] for m in self.tracked})
+        if need_base and base_name not in self.tracked:
+            b = obs[base_name]
+            if b.found:
+                self._base_uv = None
+                if self.camera is not None and self.plane is not None:
+                    self._base_sum += self.plane.pixel_to_world(self.camera, b.uv)
+                else:
+                    self._base_uv = b.uv
+                self._base_n += 1
+        return self._finish(frame, prior, obs, post)
+
+    def _associate(self, obs, prior, need_base):
+        names = self.roles
+        base_name, elbow_name, tip_name = names["base"], names["elbow"], names["tip"]
+        cam, plane = self.camera, self.plane
+
+        def pr(m):
+            p = prior.get(m)
+            if p is None or p.status == LOST:
+                return None, np.inf
+            return p.uv, max(_sigma(p.cov), self._min_radius)
+
+        B = self._base_world()
+        # Base: must sit where the base is (the world origin, or its running mean).
+        taken = {}
+        if base_name in obs:
+            o = obs[base_name]
+            wb = candidates_world(cam, plane, o)
+            tol_b = max(self.tol, 0.1 * self.L1) if self._base_n == 0 else self.tol
+            uv, s = pr(base_name)
+            obs[base_name] = choose(o, wb, Constraint(B, 0.0, tol_b), uv, s)
+            if obs[base_name].found:
+                taken[base_name] = obs[base_name].uv
+                if self.spec.base == "detected" and wb is not None:
+                    B = plane.pixel_to_world(cam, obs[base_name].uv)
+        # Elbow: on the circle of radius L1 around the base; not the base's blob.
+        o = obs[elbow_name]
+        we = candidates_world(cam, plane, o)
+        excl = self._exclude(o, taken.values())
+        uv, s = pr(elbow_name)
+        obs[elbow_name] = choose(o, we, Constraint(B, self.L1, self.tol), uv, s, excl)
+        E = None
+        if obs[elbow_name].found and cam is not None and plane is not None:
+            E = plane.pixel_to_world(cam, obs[elbow_name].uv)
+        # Tip: on the circle of radius L2 around the elbow (or within reach of the base).
+        o = obs[tip_name]
+        wt = candidates_world(cam, plane, o)
+        uv, s = pr(tip_name)
+        if E is not None:
+            c = Constraint(E, self.L2, self.tol)
+        else:
+            # Without an elbow, the tip lies within an annulus around the base.
+            c = Constraint(B, 0.5 * (self.L1 + self.L2 + abs(self.L1 - self.L2)),
+                           0.5 * (self.L1 + self.L2 - abs(self.L1 - self.L2)) + self.tol)
+        obs[tip_name] = choose(o, wt, c, uv, s)
+        return obs
+
+    @staticmethod
+    def _exclude(o: MarkerObservation, taken_uvs) -> np.ndarray | None:
+        cands = np.asarray(o.candidates, dtype=np.float64).reshape(-1, 2)
+        taken = list(taken_uvs)
+        if not len(cands) or not taken:
+            return None
+        ex = np.zeros(len(cands), dtype=bool)
+        for t in taken:
+            ex |= np.linalg.norm(cands - np.asarray(t)[None, :], axis=1) < 1.0
+        return ex
+
+    def _finish(self, frame, prior, obs, post, events=None) -> FrameEstimate:
+        names = self.roles
+        events = list(events or [])
+        cam, plane = self.camera, self.plane
+        markers: dict[str, MarkerEstimate] = {}
+        for m in self.manifest.markers:
+            if m.name in self.tracked:
+                tr = post[m.name]
+                status, uv, reason = tr.status, np.asarray(tr.uv, dtype=np.float64), tr.reason
+                if status != MEASURED and not reason and m.name in obs:
+                    reason = obs[m.name].reason
+            else:  # a base that is not tracked: fixed where it is
+                uv = self._base_pixel()
+                uv = np.full(2, np.nan) if uv is None else np.asarray(uv, dtype=np.float64)
+                status, reason, tr = (MEASURED if np.all(np.isfinite(uv)) else LOST), "", None
+            world = np.full(2, np.nan)
+            if cam is not None and plane is not None and np.all(np.isfinite(uv)):
+                world = plane.pixel_to_world(cam, uv)
+            if m.role == "base" and self.spec.base != "detected" and cam is not None and plane is not None:
+                world = self._base_world()
+            markers[m.name] = MarkerEstimate(m.name, m.role, status, uv, world, reason,
+                                             obs.get(m.name), prior.get(m.name), tr)
+            last = self._last_status.get(m.name)
+            if m.name in self.tracked and last is not None and last != status:
+                if status == LOST:
+                    events.append(f"{m.name} lost: {reason or 'no detection'}")
+                elif last == LOST:
+                    events.append(f"{m.name} found again ({status})")
+                elif status == PREDICTED:
+                    events.append(f"{m.name} coasting: {reason or 'no detection'}")
+            if m.name in self.tracked:
+                self._last_status[m.name] = status
+        b, e, t = (markers[names[r]] for r in ("base", "elbow", "tip"))
+        statuses = {b.status, e.status, t.status}
+        est = FrameEstimate(frame.index, frame.file, frame.t, self.spec.name, NONE,
+                            markers=markers, events=events, error=frame.error)
+        if LOST in statuses:
+            return est
+        if cam is None or plane is None:
+            return est
+        est.status = MEASURED if statuses == {MEASURED} and frame.ok else PREDICTED
+        est.joint1, est.joint2 = (float(a) for a in joint_angles(b.world, e.world, t.world))
+        est.tip_world = t.world - b.world
+        return est

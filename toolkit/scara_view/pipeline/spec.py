@@ -1,0 +1,116 @@
+"""Pipeline specifications: a detector + tracker pair, by name or preset.
+
+A pipeline is written ``detector+tracker`` (``contour+kalman``), optionally
+with options after a colon, comma separated: ``contour+kalman:preset=paper``
+sets tracker options, ``contour(min_area=400)+kalman`` detector options.
+Presets name the paper's two pipelines and the project's default.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+BASE_MODES = ("fixed", "detected", "origin")
+
+
+@dataclass(frozen=True)
+class PipelineSpec:
+    """What one pipeline is made of.
+
+    Attributes
+    ----------
+    name : str
+        Shown in exports and in Rerun (``contour+kalman``).
+    detector, tracker : str
+        Registered plugin names.
+    detector_options, tracker_options : dict
+        Passed to the plugin constructors.
+    base : {'fixed', 'detected', 'origin'}
+        How the base marker is located: ``fixed`` averages its detections
+        (it never moves) and falls back to the world origin; ``detected``
+        uses each frame's detection; ``origin`` takes the world origin of
+        the calibration (the paper's assumption).
+    """
+
+    name: str
+    detector: str
+    tracker: str
+    detector_options: dict = field(default_factory=dict)
+    tracker_options: dict = field(default_factory=dict)
+    base: str = "fixed"
+
+    @property
+    def key(self) -> str:
+        """The name as an entity-path part (``contour-kalman``)."""
+        return re.sub(r"[^A-Za-z0-9_-]+", "-", self.name).strip("-")
+
+
+PRESETS: dict[str, PipelineSpec] = {
+    # The paper's Kalman pipeline: HSV contours, A = I4, Q = 0.1 I4, R = 0.1 I2, base assumed fixed.
+    "paper-kf": PipelineSpec("paper-kf", "contour", "kalman",
+                             tracker_options={"preset": "paper"}, base="origin"),
+    # The paper's particle-filter pipeline: the HSV particle filter is its own tracker.
+    "paper-pf": PipelineSpec("paper-pf", "hsv-particle", "none", base="origin"),
+    # The project's default: sub-pixel contour centres, constant-velocity Kalman with a gate.
+    "default": PipelineSpec("contour+kalman", "contour", "kalman", base="fixed"),
+}
+
+
+def _parse_options(text: str, where: str) -> dict:
+    opts: dict = {}
+    for part in filter(None, (p.strip() for p in text.split(","))):
+        if "=" not in part:
+            raise ValueError(f"option {part!r} in {where} must be name=value")
+        k, v = (s.strip() for s in part.split("=", 1))
+        opts[k] = _value(v)
+    return opts
+
+
+def _value(v: str):
+    low = v.lower()
+    if low in ("true", "false"):
+        return low == "true"
+    if low in ("none", "null"):
+        return None
+    for cast in (int, float):
+        try:
+            return cast(v)
+        except ValueError:
+            pass
+    return v
+
+
+_PART = re.compile(r"^\s*([A-Za-z0-9_.-]+)\s*(?:\((.*)\))?\s*$")
+
+
+def parse_pipeline(text: str) -> PipelineSpec:
+    """Parse a preset name or ``detector[(opts)]+tracker[(opts)]``.
+
+    Examples
+    --------
+    >>> parse_pipeline("contour+kalman(preset=paper)").tracker_options
+    {'preset': 'paper'}
+    >>> parse_pipeline("paper-pf").detector
+    'hsv-particle'
+    """
+    text = text.strip()
+    if text in PRESETS:
+        return PRESETS[text]
+    if "+" not in text:
+        raise ValueError(
+            f"pipeline {text!r} is neither a preset ({', '.join(PRESETS)}) "
+            "nor detector+tracker (e.g. contour+kalman)"
+        )
+    det, trk = text.split("+", 1)
+    parts = []
+    for part in (det, trk):
+        m = _PART.match(part)
+        if not m:
+            raise ValueError(f"cannot read {part!r} in pipeline {text!r}")
+        parts.append((m.group(1), _parse_options(m.group(2) or "", text)))
+    (dname, dopts), (tname, topts) = parts
+    base = topts.pop("base", dopts.pop("base", "fixed"))
+    if base not in BASE_MODES:
+        raise ValueError(f"base={base!r} in {text!r}: must be one of {', '.join(BASE_MODES)}")
+    return PipelineSpec(text, dname, tname, dopts, topts, base)

@@ -1,0 +1,293 @@
+"""Per-frame logging of one or more pipelines to Rerun.
+
+`ReplayLogger` owns the entity paths of `paths` and turns the frames and
+`FrameEstimate` s of a replay into Rerun data on the ``frame`` and ``time``
+timelines. It keeps only what a view needs beyond the current frame: the
+recent track history of each marker.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Sequence
+
+import cv2
+import numpy as np
+import rerun as rr
+
+from ..evaluation.errors import joint_errors_deg, tip_error_mm
+from ..geometry.camera import CameraModel
+from ..geometry.kinematics import forward_kinematics
+from ..geometry.plane import PlaneHomography
+from ..pipeline.estimate import FrameEstimate
+from ..session.frames import Frame
+from ..session.manifest import Manifest
+from . import paths
+
+# Colours: one per pipeline, the encoder in black; statuses as traffic lights.
+PIPELINE_COLOURS = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40),
+                    (148, 103, 189), (140, 86, 75), (227, 119, 194), (23, 190, 207)]
+ENCODER_COLOUR = (20, 20, 20)
+STATUS_COLOUR = {"measured": (40, 220, 60), "predicted": (255, 170, 0), "lost": (200, 0, 0)}
+MARKER_COLOUR = {"base": (0, 160, 0), "elbow": (0, 255, 120), "tip": (255, 40, 40)}
+
+
+def _weight_colours(w: np.ndarray) -> np.ndarray:
+    """Map weights in [0, 1] to a dark-blue -> yellow ramp (uint8 RGB)."""
+    w = np.clip(np.nan_to_num(w), 0, 1)[:, None]
+    lo, hi = np.array([40, 20, 120]), np.array([255, 230, 0])
+    return (lo + (hi - lo) * w).astype(np.uint8)
+
+
+def _ellipse(centre, cov, n_sigma=2.0, n=36) -> np.ndarray | None:
+    cov = np.asarray(cov, dtype=np.float64)
+    if not (np.isfinite(cov).all() and np.all(np.isfinite(centre))):
+        return None
+    vals, vecs = np.linalg.eigh(cov)
+    a = np.linspace(0, 2 * np.pi, n)
+    circle = np.stack([np.cos(a), np.sin(a)], axis=1) * (n_sigma * np.sqrt(np.maximum(vals, 0)))
+    return centre + circle @ vecs.T
+
+
+def _jpeg(image: np.ndarray, quality: int = 85) -> bytes:
+    ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, quality])
+    if not ok:
+        raise ValueError("JPEG encoding failed")
+    return buf.tobytes()
+
+
+class ReplayLogger:
+    """Log frames and estimates of one or more pipelines.
+
+    Parameters
+    ----------
+    rec : rerun.RecordingStream
+    manifest : Manifest
+    pipeline_keys : sequence of str
+        Entity-path names of the pipelines (``PipelineSpec.key``).
+    camera, plane : optional
+        Calibration; needed for the undistorted view and the encoder overlays.
+    undistort_every : int
+        Log the undistorted frame every N-th frame (0: never).
+    undistort_scale : float
+        Size of the undistorted frame relative to the raw one.
+    history : int
+        Frames of track history drawn as line strips.
+    """
+
+    def __init__(self, rec: rr.RecordingStream, manifest: Manifest, pipeline_keys: Sequence[str],
+                 *, camera: CameraModel | None = None, plane: PlaneHomography | None = None,
+                 image_size=None, undistort_every: int = 1, undistort_scale: float = 0.5,
+                 history: int = 30, log_images: bool = True):
+        self.rec = rec
+        self.manifest = manifest
+        self.keys = list(pipeline_keys)
+        self.camera = camera
+        self.plane = plane
+        self.image_size = image_size
+        self.undistort_every = undistort_every if camera is not None else 0
+        self.undistort_scale = undistort_scale
+        self.log_images = log_images
+        self.history = {(k, m.name): deque(maxlen=history) for k in self.keys
+                        for m in manifest.markers}
+        self._particles_shown: set[tuple[str, str]] = set()
+        self._ellipse_shown: set[tuple[str, str]] = set()
+        self._und_size = None
+        if camera is not None:
+            w, h = camera.image_size
+            self._und_size = (max(16, int(round(w * undistort_scale))),
+                              max(16, int(round(h * undistort_scale))))
+
+    # -- static ---------------------------------------------------------------
+    def log_static(self) -> None:
+        rec = self.rec
+        rec.log(paths.WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        L1, L2 = self.manifest.link_lengths_mm
+        a = np.linspace(0, 2 * np.pi, 181)
+        reach = np.stack([(L1 + L2) * np.sin(a), (L1 + L2) * np.cos(a), np.zeros_like(a)], 1)
+        rec.log(paths.WORLD_REACH, rr.LineStrips3D([reach], colors=[(160, 160, 160)],
+                                                   radii=[1.0]), static=True)
+        if self.camera is not None and self.camera.valid_mask_radius() is not None:
+            r = self.camera.valid_mask_radius()
+            c = self.camera.K[:2, 2]
+            circle = c + r * np.stack([np.cos(a), np.sin(a)], 1)
+            rec.log(paths.CAMERA_CIRCLE, rr.LineStrips2D([circle], colors=[(255, 255, 255, 120)],
+                                                         labels=["fisheye circle"]), static=True)
+        names = ["encoder"]
+        colours = [ENCODER_COLOUR]
+        for i, k in enumerate(self.keys):
+            names.append(k)
+            colours.append(PIPELINE_COLOURS[i % len(PIPELINE_COLOURS)])
+        for j in paths.JOINT_NAMES:
+            rec.log(paths.joint(j, "encoder"),
+                    rr.SeriesLines(colors=[ENCODER_COLOUR], names=[f"{j} encoder"], widths=[2.0]),
+                    static=True)
+        for i, k in enumerate(self.keys):
+            col = PIPELINE_COLOURS[i % len(PIPELINE_COLOURS)]
+            for j in paths.JOINT_NAMES:
+                rec.log(paths.joint(j, k), rr.SeriesLines(colors=[col], names=[f"{j} {k}"]),
+                        static=True)
+                rec.log(paths.error(j, k), rr.SeriesLines(colors=[col], names=[f"{j} error {k}"]),
+                        static=True)
+            rec.log(paths.error("tip_mm", k), rr.SeriesLines(colors=[col], names=[f"tip mm {k}"]),
+                    static=True)
+            for m in self.manifest.markers:
+                rec.log(paths.status(k, m.name),
+                        rr.SeriesPoints(colors=[MARKER_COLOUR[m.role]], names=[f"{m.name} {k}"],
+                                        marker_sizes=[3.0]), static=True)
+
+    # -- per frame --------------------------------------------------------------
+    def log_frame(self, frame: Frame, estimates: Sequence[FrameEstimate], encoder=None) -> None:
+        """Log one frame: images, every pipeline's overlays, world view, series and events.
+
+        Parameters
+        ----------
+        frame : Frame
+        estimates : sequence of FrameEstimate
+            One per pipeline, in the order of `pipeline_keys`.
+        encoder : (2,) array_like, optional
+            Encoder joint angles at the frame's time (radians, NaN if unknown).
+        """
+        rec = self.rec
+        rec.set_time("frame", sequence=frame.index)
+        rec.set_time("time", duration=float(frame.t))
+        enc = np.full(2, np.nan) if encoder is None else np.asarray(encoder, dtype=np.float64)
+        if frame.ok and self.log_images:
+            data = frame.encoded if frame.encoded is not None else _jpeg(frame.image)
+            rec.log(paths.CAMERA_IMAGE, rr.EncodedImage(contents=data, media_type="image/jpeg"))
+            if self.undistort_every and frame.index % self.undistort_every == 0:
+                und = self.camera.undistort_image(frame.image, self._und_size)
+                rec.log(paths.UNDISTORTED_IMAGE,
+                        rr.EncodedImage(contents=_jpeg(und, 80), media_type="image/jpeg"))
+        self._log_encoder(enc)
+        for key, est in zip(self.keys, estimates, strict=True):
+            self._log_pipeline(key, est, enc)
+            for text in est.events:
+                level = "WARN" if ("lost" in text or "skipped" in text) else "INFO"
+                rec.log(paths.EVENTS, rr.TextLog(f"[{key}] frame {frame.index}: {text}", level=level))
+        if not frame.ok:
+            rec.log(paths.EVENTS, rr.TextLog(f"frame {frame.index} skipped: {frame.error}",
+                                             level="ERROR"))
+
+    def _log_encoder(self, enc: np.ndarray) -> None:
+        rec = self.rec
+        for j, v in zip(paths.JOINT_NAMES, enc, strict=True):
+            if np.isfinite(v):
+                rec.log(paths.joint(j, "encoder"), rr.Scalars([np.degrees(v)]))
+        if not np.isfinite(enc).all():
+            rec.log(paths.WORLD_ENCODER_ARM, rr.Clear(recursive=False))
+            if self.camera is not None:
+                rec.log(paths.CAMERA_ENCODER, rr.Clear(recursive=False))
+            return
+        elbow, tip = forward_kinematics(enc[0], enc[1], self.manifest.link_lengths_mm)
+        arm = np.array([[0, 0, 0], [*elbow, 0], [*tip, 0]], dtype=np.float64)
+        rec.log(paths.WORLD_ENCODER_ARM, rr.LineStrips3D([arm], colors=[ENCODER_COLOUR],
+                                                         radii=[3.0], labels=["encoder"]))
+        if self.camera is not None and self.plane is not None:
+            uv = self.plane.world_to_pixel(self.camera, arm[:, :2])
+            rec.log(paths.CAMERA_ENCODER, rr.Points2D(
+                uv, radii=[4.0], colors=[(255, 255, 255)],
+                labels=[f"{m.name} (encoder)" for m in self.manifest.markers]))
+
+    def _log_pipeline(self, key: str, est: FrameEstimate, enc: np.ndarray) -> None:
+        rec = self.rec
+        pts, cols, labels = [], [], []
+        for m in self.manifest.markers:
+            me = est.markers.get(m.name)
+            hist = self.history[(key, m.name)]
+            if me is None:
+                continue
+            if me.status != "lost" and np.all(np.isfinite(me.uv)):
+                pts.append(me.uv)
+                cols.append(STATUS_COLOUR[me.status])
+                labels.append(f"{m.name} {me.status}")
+                hist.append(me.uv.copy())
+            else:
+                hist.clear()
+            path = paths.camera(key, f"tracks/{m.name}")
+            if len(hist) >= 2:
+                rec.log(path, rr.LineStrips2D([np.array(hist)], colors=[MARKER_COLOUR[m.role]],
+                                              radii=[1.0]))
+            else:
+                rec.log(path, rr.Clear(recursive=False))
+            self._log_uncertainty(key, m.name, me)
+            self._log_particles(key, m.name, me)
+        if pts:
+            rec.log(paths.camera(key, "markers"),
+                    rr.Points2D(np.array(pts), colors=cols, labels=labels, radii=[6.0]))
+        else:
+            rec.log(paths.camera(key, "markers"), rr.Clear(recursive=False))
+        cand = [me.observation.candidates for me in est.markers.values()
+                if me.observation is not None and len(me.observation.candidates)]
+        if cand:
+            rec.log(paths.camera(key, "candidates"),
+                    rr.Points2D(np.concatenate(cand), colors=[(200, 200, 200)], radii=[3.0]))
+        else:
+            rec.log(paths.camera(key, "candidates"), rr.Clear(recursive=False))
+        self._log_world(key, est)
+        self._log_series(key, est, enc)
+
+    def _log_uncertainty(self, key, name, me) -> None:
+        path = paths.camera(key, f"uncertainty/{name}")
+        shown = (key, name) in self._ellipse_shown
+        if me.status == "predicted" and me.track is not None:
+            ell = _ellipse(me.uv, me.track.cov)
+            if ell is not None:
+                self.rec.log(path, rr.LineStrips2D([ell], colors=[STATUS_COLOUR["predicted"]],
+                                                   labels=[f"{name} predicted"]))
+                self._ellipse_shown.add((key, name))
+                return
+        if shown:
+            self.rec.log(path, rr.Clear(recursive=False))
+            self._ellipse_shown.discard((key, name))
+
+    def _log_particles(self, key, name, me) -> None:
+        path = paths.camera(key, f"particles/{name}")
+        obs = me.observation
+        parts = None if obs is None else obs.extra.get("particles")
+        if parts is not None and len(parts):
+            w = obs.extra.get("weights")
+            w = np.ones(len(parts)) if w is None else np.asarray(w, dtype=np.float64)
+            peak = np.nanmax(w) if np.isfinite(w).any() and np.nanmax(w) > 0 else 1.0
+            self.rec.log(path, rr.Points2D(np.asarray(parts), colors=_weight_colours(w / peak),
+                                           radii=[1.5]))
+            self._particles_shown.add((key, name))
+        elif (key, name) in self._particles_shown:
+            self.rec.log(path, rr.Clear(recursive=False))
+            self._particles_shown.discard((key, name))
+
+    def _log_world(self, key: str, est: FrameEstimate) -> None:
+        rec = self.rec
+        i = self.keys.index(key)
+        col = PIPELINE_COLOURS[i % len(PIPELINE_COLOURS)]
+        order = [m.name for m in self.manifest.markers]
+        base = est.markers[order[0]].world if order[0] in est.markers else np.full(2, np.nan)
+        pts = [est.markers[n].world - base for n in order if n in est.markers]
+        pts = [p for p in pts if np.all(np.isfinite(p))]
+        if est.status != "none" and len(pts) == 3:
+            arm = np.concatenate([np.array(pts), np.zeros((3, 1))], axis=1)
+            rec.log(paths.world(key, "arm"), rr.LineStrips3D([arm], colors=[col], radii=[2.5],
+                                                             labels=[key]))
+            rec.log(paths.world(key, "markers"),
+                    rr.Points3D(arm, colors=[MARKER_COLOUR[m.role] for m in self.manifest.markers],
+                                radii=[12.5]))
+        else:
+            rec.log(paths.world(key, "arm"), rr.Clear(recursive=False))
+            rec.log(paths.world(key, "markers"), rr.Clear(recursive=False))
+
+    def _log_series(self, key: str, est: FrameEstimate, enc: np.ndarray) -> None:
+        rec = self.rec
+        est_j = np.array([est.joint1, est.joint2])
+        err = joint_errors_deg(est_j, enc)
+        for j, v, e in zip(paths.JOINT_NAMES, est_j, err, strict=True):
+            if np.isfinite(v):
+                rec.log(paths.joint(j, key), rr.Scalars([np.degrees(v)]))
+            if np.isfinite(e):
+                rec.log(paths.error(j, key), rr.Scalars([e]))
+        if np.isfinite(enc).all() and np.all(np.isfinite(est.tip_world)):
+            tip_err = float(tip_error_mm(est.tip_world, enc, self.manifest.link_lengths_mm))
+            rec.log(paths.error("tip_mm", key), rr.Scalars([tip_err]))
+        for m in self.manifest.markers:
+            me = est.markers.get(m.name)
+            if me is not None:
+                rec.log(paths.status(key, m.name), rr.Scalars([paths.STATUS_VALUE[me.status]]))

@@ -1,0 +1,63 @@
+"""Entity paths, in one place. They read like a tree of what is shown::
+
+    camera/image                      raw frame (JPEG bytes passed through)
+    camera/circle                     the fisheye's valid image circle (static)
+    camera/encoder                    where the encoders put the markers, projected
+    camera/<pipeline>/markers         each marker's position, coloured by status
+    camera/<pipeline>/candidates      every candidate the detector saw
+    camera/<pipeline>/tracks/<m>      recent track history
+    camera/<pipeline>/uncertainty/<m> prediction ellipse while coasting
+    camera/<pipeline>/particles/<m>   particles coloured by weight
+    undistorted/image                 undistorted frame (thinned out, smaller)
+    undistorted/<pipeline>/markers    the markers on it
+    world/reach                       the arm's reach (static)
+    world/encoder/arm                 the arm at the encoder angles
+    world/<pipeline>/arm              the estimated arm
+    joints/<joint>/encoder            joint angle, degrees
+    joints/<joint>/<pipeline>
+    errors/<joint>/<pipeline>         estimate - encoder, degrees
+    errors/tip_mm/<pipeline>          tip position error, mm
+    status/<pipeline>/<m>             2 measured, 1 predicted, 0 lost
+    events                            text log: lost, found again, skipped frames
+"""
+
+CAMERA = "camera"
+CAMERA_IMAGE = "camera/image"
+CAMERA_CIRCLE = "camera/circle"
+CAMERA_ENCODER = "camera/encoder"
+UNDISTORTED = "undistorted"
+UNDISTORTED_IMAGE = "undistorted/image"
+WORLD = "world"
+WORLD_REACH = "world/reach"
+WORLD_ENCODER_ARM = "world/encoder/arm"
+JOINTS = "joints"
+ERRORS = "errors"
+STATUS = "status"
+EVENTS = "events"
+JOINT_NAMES = ("joint1", "joint2")
+
+STATUS_VALUE = {"measured": 2.0, "predicted": 1.0, "lost": 0.0}
+
+
+def camera(pipeline: str, what: str) -> str:
+    return f"camera/{pipeline}/{what}"
+
+
+def undistorted(pipeline: str, what: str) -> str:
+    return f"undistorted/{pipeline}/{what}"
+
+
+def world(pipeline: str, what: str) -> str:
+    return f"world/{pipeline}/{what}"
+
+
+def joint(name: str, source: str) -> str:
+    return f"joints/{name}/{source}"
+
+
+def error(name: str, pipeline: str) -> str:
+    return f"errors/{name}/{pipeline}"
+
+
+def status(pipeline: str, marker: str) -> str:
+    return f"status/{pipeline}/{marker}"
