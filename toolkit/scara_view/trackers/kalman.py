@@ -1,0 +1,247 @@
+"""Kalman-filter marker tracking (filterpy), one filter per marker.
+
+Two presets of the same linear filter on the state ``x = [u, v, du, dv]``
+(pixels and pixels per unit of the transition), measurement ``z = [u, v]``::
+
+    prior:      x- = F x,            P- = F P F' + Q
+    innovation: y  = z - H x-,       S  = H P- H' + R
+    posterior:  K  = P- H' S^-1,     x  = x- + K y,    P = (I - K H) P-
+    H = [[1, 0, 0, 0],
+         [0, 1, 0, 0]]
+
+Gate: an observation is rejected (``jump-too-large``) when its Mahalanobis
+distance ``d = sqrt(y' S^-1 y)`` exceeds ``gate`` sigmas. ``d^2`` is
+chi-square with 2 degrees of freedom for a correct model, so
+``P(d > g) = exp(-g^2 / 2)``: ``g = 6`` turns away 1.5e-8 of the true
+observations.
+
+``paper`` (the paper's filter, as printed)::
+
+    F = I4,  Q = 0.1 I4,  R = 0.1 I2,  x0 = [z0, 0, 0],  P0 = 0.1 I4
+
+With ``F = I`` the velocity is never propagated into the position and is
+never observed: the position is a random walk per frame, whatever the time
+between frames, and the velocity states are inert. Since ``Q`` and ``R``
+are equal, the steady state is ``P- = (1 + sqrt 5)/20 = 0.162 px^2``, gain
+``K = P-/(P- + R) = (sqrt 5 - 1)/2 = 0.618``: an exponential moving average
+``u_k = u_{k-1} + 0.618 (z_k - u_{k-1})``. Measured, it follows the
+measurement closely for a still marker but trails a moving one by about
+``(1 - K)/K = 0.62`` of its step per frame (tens of pixels for a marker that
+moves a hundred per frame); unmeasured, it holds still at the last estimate.
+Its ``S`` is about 0.26 px^2 (a half-pixel sigma), so any gate would reject
+every real move: the preset's gate defaults to None.
+
+``cv`` (the project's default): constant velocity over the real time between
+frames ``dt = t_k - t_{k-1}`` (seconds; irregular allowed), white-noise
+acceleration of variance ``q`` (px^2/s^4), in filterpy's block form
+(``Q_discrete_white_noise(dim=2, dt, q, block_size=2, order_by_dim=False)``)::
+
+    F = [[1, 0, dt, 0 ],       Q = q [[dt^4/4, 0,      dt^3/2, 0     ],
+         [0, 1, 0,  dt],              [0,      dt^4/4, 0,      dt^3/2],
+         [0, 0, 1,  0 ],              [dt^3/2, 0,      dt^2,   0     ],
+         [0, 0, 0,  1 ]]              [0,      dt^3/2, 0,      dt^2  ]]
+
+    R = r I2,  x0 = [z0, 0, 0],  P0 = diag(r, r, v0^2, v0^2)
+
+Trade-off chosen for ``cv``: the measurement is what is accurate (sub-pixel
+centres), and the joint angles need well under a degree, so the posterior of
+a measured marker must not trail it. The arm may also move 15 degrees
+between frames seconds apart, from rest or reversing, which a
+constant-velocity prior cannot foresee; the gate and the detector's search
+window must still admit such a move. Both ask for a prior that is wide
+compared with the measurement, ``P- >> R``: the gain is close to 1, the
+posterior sits on the measurement (no lag, no bias from a wrong motion
+model), and the filter's work is done *between* measurements -- the gate,
+the search window (``TrackState.cov`` = ``P-[:2, :2]``), and coasting on
+the estimated velocity through short misses. What is given up is smoothing:
+a still marker's estimate is only slightly smoother than its measurements.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from filterpy.common import Q_discrete_white_noise
+from filterpy.kalman import KalmanFilter
+
+from .filtered import FilteredTracker, MarkerFilter
+
+PRESETS = ("paper", "cv")
+
+H_UV = np.array([[1.0, 0.0, 0.0, 0.0],
+                 [0.0, 1.0, 0.0, 0.0]])
+
+# Defaults of the presets: process noise q, measurement noise r, gate (sigmas).
+PAPER_Q = 0.1
+PAPER_R = 0.1
+CV_Q = 4.0e4        # acceleration sigma 200 px/s^2
+CV_R = 0.25         # measurement sigma 0.5 px
+CV_V0 = 300.0       # sigma of the unknown initial velocity, px/s
+CV_GATE = 6.0
+
+
+def paper_filter(uv, q: float = PAPER_Q, r: float = PAPER_R) -> KalmanFilter:
+    """The paper's filter: ``F = I4``, ``Q = q I4``, ``R = r I2``, started at `uv`.
+
+    Parameters
+    ----------
+    uv : (2,) array_like
+        First measurement, pixels.
+    q, r : float
+        Process and measurement noise variances (0.1 in the paper).
+
+    Returns
+    -------
+    filterpy.kalman.KalmanFilter
+    """
+    kf = KalmanFilter(dim_x=4, dim_z=2)
+    kf.x = np.array([[uv[0]], [uv[1]], [0.0], [0.0]], dtype=np.float64)
+    kf.F = np.eye(4)
+    kf.H = H_UV.copy()
+    kf.Q = q * np.eye(4)
+    kf.R = r * np.eye(2)
+    kf.P = 0.1 * np.eye(4)
+    return kf
+
+
+def cv_transition(dt: float) -> np.ndarray:
+    """Constant-velocity ``F`` for a step of `dt` seconds (state ``[u, v, du, dv]``)."""
+    F = np.eye(4)
+    F[0, 2] = F[1, 3] = dt
+    return F
+
+
+def cv_process_noise(dt: float, q: float) -> np.ndarray:
+    """White-noise acceleration ``Q`` of variance `q` over `dt` (state ``[u, v, du, dv]``)."""
+    return Q_discrete_white_noise(dim=2, dt=dt, var=q, block_size=2, order_by_dim=False)
+
+
+def cv_filter(uv, q: float = CV_Q, r: float = CV_R, v0: float = CV_V0) -> KalmanFilter:
+    """A constant-velocity filter started at `uv` with an unknown velocity.
+
+    Parameters
+    ----------
+    uv : (2,) array_like
+        First measurement, pixels.
+    q : float
+        Acceleration variance, px^2/s^4.
+    r : float
+        Measurement variance, px^2.
+    v0 : float
+        Standard deviation of the initial velocity, px/s.
+
+    Returns
+    -------
+    filterpy.kalman.KalmanFilter
+        ``F`` and ``Q`` are set per step by `KalmanMarkerFilter.predict`.
+    """
+    kf = KalmanFilter(dim_x=4, dim_z=2)
+    kf.x = np.array([[uv[0]], [uv[1]], [0.0], [0.0]], dtype=np.float64)
+    kf.H = H_UV.copy()
+    kf.R = r * np.eye(2)
+    kf.P = np.diag([r, r, v0 ** 2, v0 ** 2]).astype(np.float64)
+    return kf
+
+
+class KalmanMarkerFilter(MarkerFilter):
+    """A filterpy `KalmanFilter` behind the `MarkerFilter` interface.
+
+    Parameters
+    ----------
+    kf : filterpy.kalman.KalmanFilter
+        State ``[u, v, du, dv]``, measurement ``[u, v]``.
+    t : float
+        Time of the filter's state, seconds.
+    step : callable, optional
+        ``step(dt) -> (F, Q)`` for a step of `dt` seconds; None keeps the
+        filter's own ``F`` and ``Q`` (one step per frame, whatever `dt`).
+    """
+
+    def __init__(self, kf: KalmanFilter, t: float,
+                 step: Callable[[float], tuple[np.ndarray, np.ndarray]] | None = None):
+        self.kf = kf
+        self.t = float(t)
+        self.step = step
+
+    def predict(self, t: float) -> None:
+        if self.step is not None:
+            self.kf.F, self.kf.Q = self.step(float(t) - self.t)
+        self.kf.predict()
+        self.t = float(t)
+
+    def update(self, z) -> None:
+        self.kf.update(np.asarray(z, dtype=np.float64).reshape(2, 1))
+
+    @property
+    def uv(self) -> np.ndarray:
+        return self.kf.x[:2, 0].copy()
+
+    @property
+    def cov(self) -> np.ndarray:
+        return self.kf.P[:2, :2].copy()
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """Velocity estimate (2,): px/s for ``cv``, px/frame (inert) for ``paper``."""
+        return self.kf.x[2:, 0].copy()
+
+    def innovation(self, z):
+        kf = self.kf
+        y = np.asarray(z, dtype=np.float64) - (kf.H @ kf.x)[:, 0]
+        S = kf.H @ kf.P @ kf.H.T + kf.R
+        return y, S
+
+
+class KalmanTracker(FilteredTracker):
+    """One filterpy Kalman filter per marker (see the module docstring for the maths).
+
+    Parameters
+    ----------
+    markers : sequence of str
+        Names of the markers to track.
+    preset : {'cv', 'paper'}
+        ``cv``: constant velocity over the frames' real time steps (default);
+        ``paper``: the paper's ``F = I4`` random walk, one step per frame.
+    max_coast : int
+        Frames predicted after the last accepted measurement before
+        ``lost`` (``coasted-out``).
+    gate : float, None or 'default'
+        Mahalanobis gate in sigmas; None disables it. Default: 6 for ``cv``,
+        None for ``paper``.
+    q : float, optional
+        Process noise: ``cv`` the acceleration variance in px^2/s^4
+        (default 4e4); ``paper`` the diagonal of ``Q`` (default 0.1).
+    r : float, optional
+        Measurement variance, px^2 (``cv`` 0.25, ``paper`` 0.1).
+    v0 : float, optional
+        ``cv`` only: standard deviation of a new track's unknown velocity, px/s.
+    """
+
+    name = "kalman"
+
+    def __init__(self, markers: Sequence[str], *, preset: str = "cv", max_coast: int = 3,
+                 gate: float | None | str = "default", q: float | None = None,
+                 r: float | None = None, v0: float | None = None, **options):
+        if preset not in PRESETS:
+            raise ValueError(f"unknown kalman preset {preset!r}; valid: {', '.join(PRESETS)}")
+        paper = preset == "paper"
+        if paper and v0 is not None:
+            raise ValueError("v0 applies to preset 'cv' only (the paper's velocity is inert)")
+        self.preset = preset
+        self.q = float((PAPER_Q if paper else CV_Q) if q is None else q)
+        self.r = float((PAPER_R if paper else CV_R) if r is None else r)
+        self.v0 = float(CV_V0 if v0 is None else v0)
+        for key, val in (("q", self.q), ("r", self.r), ("v0", self.v0)):
+            if not val > 0:
+                raise ValueError(f"{key} must be a positive variance, got {val!r}")
+        if gate == "default":
+            gate = None if paper else CV_GATE
+        super().__init__(markers, max_coast=max_coast, gate=gate, **options)
+
+    def create_filter(self, uv, t) -> KalmanMarkerFilter:
+        if self.preset == "paper":
+            return KalmanMarkerFilter(paper_filter(uv, self.q, self.r), t)
+        q = self.q
+        return KalmanMarkerFilter(cv_filter(uv, q, self.r, self.v0), t,
+                                  step=lambda dt: (cv_transition(dt), cv_process_noise(dt, q)))
