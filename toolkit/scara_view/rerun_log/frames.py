@@ -276,17 +276,20 @@ class ReplayLogger:
             rec.log(paths.world(key, "markers"), rr.Clear(recursive=False))
 
     def _log_series(self, key: str, est: FrameEstimate, enc: np.ndarray) -> None:
+        """Joint angles on every frame that has them; errors only on measured frames,
+        exactly the frames `evaluation.summary` scores, so plots and tables agree."""
         rec = self.rec
         est_j = np.array([est.joint1, est.joint2])
-        err = joint_errors_deg(est_j, enc)
-        for j, v, e in zip(paths.JOINT_NAMES, est_j, err, strict=True):
+        for j, v in zip(paths.JOINT_NAMES, est_j, strict=True):
             if np.isfinite(v):
                 rec.log(paths.joint(j, key), rr.Scalars([np.degrees(v)]))
-            if np.isfinite(e):
-                rec.log(paths.error(j, key), rr.Scalars([e]))
-        if np.isfinite(enc).all() and np.all(np.isfinite(est.tip_world)):
-            tip_err = float(tip_error_mm(est.tip_world, enc, self.manifest.link_lengths_mm))
-            rec.log(paths.error("tip_mm", key), rr.Scalars([tip_err]))
+        if est.status == "measured":
+            for j, e in zip(paths.JOINT_NAMES, joint_errors_deg(est_j, enc), strict=True):
+                if np.isfinite(e):
+                    rec.log(paths.error(j, key), rr.Scalars([e]))
+            if np.isfinite(enc).all() and np.all(np.isfinite(est.tip_world)):
+                tip_err = float(tip_error_mm(est.tip_world, enc, self.manifest.link_lengths_mm))
+                rec.log(paths.error("tip_mm", key), rr.Scalars([tip_err]))
         for m in self.manifest.markers:
             me = est.markers.get(m.name)
             if me is not None:

@@ -1,0 +1,1 @@
+from synthrig import manifest, synth  # noqa: F401  (shared fixtures)

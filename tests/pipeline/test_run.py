@@ -1,0 +1,98 @@
+"""The pipeline end to end on frames whose truth is known."""
+
+import numpy as np
+import pytest
+
+from scara_view.pipeline import Pipeline, parse_pipeline
+from scara_view.session.frames import Frame
+from synthrig import GREEN_BGR, RED_BGR, Blob
+
+
+def _pipeline(synth, text="default", **kw):
+    return Pipeline(parse_pipeline(text), synth.manifest, synth.size, camera=synth.camera,
+                    plane=synth.plane, **kw)
+
+
+def _sweep(n=12, lo=-40, hi=40):
+    j1 = np.radians(np.linspace(lo, hi, n))
+    j2 = np.radians(np.linspace(30, -30, n))
+    return j1, j2
+
+
+@pytest.mark.parametrize("text", ["default", "contour+none", "contour+coast"])
+def test_angles_follow_the_truth_on_a_sweep(synth, text):
+    p = _pipeline(synth, text)
+    j1, j2 = _sweep()
+    errs = []
+    for i, (a, b) in enumerate(zip(j1, j2, strict=True)):
+        est = p.step(synth.frame(i, a, b, seed=i))
+        assert est.status == "measured", (i, {k: v.reason for k, v in est.markers.items()})
+        errs.append(np.degrees([est.joint1 - a, est.joint2 - b]))
+    mae = np.abs(errs).mean(axis=0)
+    # flat-shaded test discs at 960x720: well under a degree
+    assert mae[0] < 0.3 and mae[1] < 0.6, mae
+
+
+def test_paper_kf_lags_on_a_sweep_and_settles_when_still(synth):
+    # The paper's filter (A = I4, Q = 0.1 I4, R = 0.1 I2) has a steady-state gain of ~0.62:
+    # on a sweep its posterior trails the measurement; on a still arm it converges.
+    p = _pipeline(synth, "paper-kf")
+    j1, j2 = _sweep()
+    lag = []
+    for i, (a, b) in enumerate(zip(j1, j2, strict=True)):
+        est = p.step(synth.frame(i, a, b, seed=i))
+        lag.append(np.degrees(est.joint1 - a))
+    assert np.mean(lag[2:]) < -0.5  # trails a rising joint 1
+    for i in range(len(j1), len(j1) + 8):
+        est = p.step(synth.frame(i, j1[-1], j2[-1], seed=i))
+    assert abs(np.degrees(est.joint1 - j1[-1])) < 0.3
+
+
+def test_distractors_are_never_taken_for_markers(synth):
+    p = _pipeline(synth)
+    j1, j2 = _sweep(10)
+    for i, (a, b) in enumerate(zip(j1, j2, strict=True)):
+        uv = synth.true_pixels(a, b)
+        # a tomato 60 px beside the tip, a leaf between base and elbow
+        blobs = [Blob(tuple(uv[2] + [60, 25]), (9, 8), RED_BGR),
+                 Blob(tuple(0.5 * (uv[0] + uv[1]) + [40, 0]), (14, 6), GREEN_BGR, 30)]
+        est = p.step(synth.frame(i, a, b, blobs=blobs, seed=i))
+        assert est.status == "measured"
+        for k, name in enumerate(("base", "elbow", "tip")):
+            assert np.linalg.norm(est.markers[name].uv - uv[k]) < 3, (i, name)
+
+
+def test_out_of_view_frames_are_never_measured(synth):
+    p = _pipeline(synth)
+    angles = np.radians([0, 20, 40, 60, 80, 90, 90, 80, 60, 40])
+    statuses = []
+    for i, a in enumerate(angles):
+        est = p.step(synth.frame(i, a, 0.0))
+        statuses.append(est.status)
+        visible = synth.camera.in_view(synth.true_pixels(a, 0.0), margin=2).all()
+        if not visible:
+            assert est.status != "measured", i
+            assert np.isnan(est.joint1) or est.status == "predicted"
+        if est.status == "measured":
+            assert abs(np.degrees(est.joint1 - a)) < 0.5
+    assert statuses[0] == "measured" and statuses[-1] == "measured"  # re-acquired
+    reasons = [m.reason for m in p.step(synth.frame(10, np.radians(90), 0.0)).markers.values()]
+    assert any(r for r in reasons)
+
+
+def test_an_unreadable_frame_is_reported_not_measured(synth):
+    p = _pipeline(synth)
+    p.step(synth.frame(0, 0.1, 0.1))
+    est = p.step(Frame(1, "f1.png", 1.0, None, error="f1.png: cannot be decoded as an image"))
+    assert est.status in ("predicted", "none")
+    assert any("skipped" in e for e in est.events)
+    assert est.markers["tip"].reason.startswith("frame-unreadable")
+    assert p.step(synth.frame(2, 0.1, 0.1)).status == "measured"
+
+
+def test_without_calibration_pixels_are_tracked_but_no_angles(synth):
+    p = Pipeline(parse_pipeline("default"), synth.manifest, synth.size)
+    est = p.step(synth.frame(0, 0.2, 0.2))
+    assert est.status == "none" and np.isnan(est.joint1)
+    uv = synth.true_pixels(0.2, 0.2)
+    assert np.linalg.norm(est.markers["tip"].uv - uv[2]) < 3

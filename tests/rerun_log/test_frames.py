@@ -1,0 +1,102 @@
+"""Log a short replay and read the recording back as a user's tools would."""
+
+import numpy as np
+import pyarrow as pa
+import pytest
+import rerun as rr
+from rerun.chunk import RrdReader
+
+from scara_view.evaluation.summary import summarize
+from scara_view.pipeline import Pipeline, parse_pipeline
+from scara_view.pipeline.replay import PipelineTrace
+from scara_view.rerun_log import paths
+from scara_view.rerun_log.blueprints import blueprint_for
+from scara_view.rerun_log.frames import ReplayLogger
+
+N = 6
+
+
+@pytest.fixture(scope="module")
+def recording(synth, tmp_path_factory):
+    rr.set_strict_mode(True)
+    path = tmp_path_factory.mktemp("rrd") / "replay.rrd"
+    specs = [parse_pipeline("default"), parse_pipeline("contour+none")]
+    pipes = [Pipeline(s, synth.manifest, synth.size, camera=synth.camera, plane=synth.plane)
+             for s in specs]
+    rec = rr.RecordingStream("scara-view-test")
+    rec.save(path, default_blueprint=blueprint_for([s.key for s in specs]))
+    logger = ReplayLogger(rec, synth.manifest, [s.key for s in specs], camera=synth.camera,
+                          plane=synth.plane, undistort_every=2)
+    logger.log_static()
+    angles = np.radians([0, 10, 20, 90, 20, 10])  # frame 3: the arm leaves the view
+    traces = [PipelineTrace(s.name, s.key) for s in specs]
+    for i, a in enumerate(angles):
+        frame = synth.frame(i, a, 0.3)
+        ests = [p.step(frame) for p in pipes]
+        for tr, e in zip(traces, ests, strict=True):
+            tr.add(e)
+        logger.log_frame(frame, ests, encoder=np.array([a, 0.3]))
+    rec.flush()
+    rec.disconnect()
+    enc = np.stack([angles, np.full(N, 0.3)], axis=1)
+    summaries = []
+    for tr in traces:
+        a = tr.arrays()
+        summaries.append(summarize(tr.name, a["status"], a["joints"], a["tip"], enc, (350, 260)))
+    return RrdReader(path), [s.key for s in specs], summaries
+
+
+def _rows(reader, path):
+    chunks = reader.stream().filter(content=path, is_static=False).to_chunks()
+    if not chunks:
+        return None
+    return pa.Table.from_batches([c.to_record_batch() for c in chunks])
+
+
+def test_every_promised_entity_is_there(recording):
+    reader, keys, _ = recording
+    entities = set(reader.store().schema().entity_paths())
+    promised = {"/" + paths.CAMERA_IMAGE, "/" + paths.UNDISTORTED_IMAGE, "/" + paths.CAMERA_CIRCLE,
+                "/" + paths.WORLD_ENCODER_ARM, "/" + paths.CAMERA_ENCODER, "/" + paths.EVENTS,
+                "/joints/joint1/encoder", "/joints/joint2/encoder"}
+    for k in keys:
+        promised |= {f"/camera/{k}/markers", f"/camera/{k}/tracks/tip", f"/world/{k}/arm",
+                     f"/joints/joint1/{k}", f"/joints/joint2/{k}", f"/errors/joint1/{k}",
+                     f"/errors/joint2/{k}", f"/errors/tip_mm/{k}", f"/status/{k}/tip"}
+    # promised.add(f"/camera/{keys[1]}/particles/tip")  # the particle filter shows its particles
+    assert promised <= entities, promised - entities
+
+
+def test_frame_counts_and_types(recording):
+    reader, keys, _ = recording
+    img = _rows(reader, "/" + paths.CAMERA_IMAGE)
+    assert img.num_rows == N
+    assert any("EncodedImage" in c for c in img.column_names)
+    und = _rows(reader, "/" + paths.UNDISTORTED_IMAGE)
+    assert und.num_rows == N // 2  # every second frame
+    status = _rows(reader, f"/status/{keys[0]}/tip")
+    assert status.num_rows == N
+    values = [v[0] for v in status.column("Scalars:scalars").to_pylist()]
+    assert values[3] < 2 and values[0] == 2  # not measured while out of view
+    j1 = _rows(reader, f"/joints/joint1/{keys[0]}")
+    assert j1.num_rows >= N - 1
+    assert any("Scalars" in c for c in j1.column_names)
+    pts = _rows(reader, f"/camera/{keys[0]}/markers")
+    assert any("Points2D:positions" in c for c in pts.column_names)
+
+
+def test_errors_series_agree_with_the_evaluation(recording):
+    reader, keys, summaries = recording
+    for key, summ in zip(keys, summaries, strict=True):
+        err = _rows(reader, f"/errors/joint1/{key}")
+        vals = np.array([v[0] for v in err.column("Scalars:scalars").to_pylist()])
+        assert len(vals) == summ.joint1.n  # the measured frames, no more
+        np.testing.assert_allclose(vals.mean(), summ.joint1.mean, rtol=1e-6, atol=1e-9)
+        tip = _rows(reader, f"/errors/tip_mm/{key}")
+        tvals = np.array([v[0] for v in tip.column("Scalars:scalars").to_pylist()])
+        np.testing.assert_allclose(tvals.mean(), summ.tip_mm.mean, rtol=1e-6)
+
+
+def test_the_blueprint_reaches_the_file(recording):
+    reader, _, _ = recording
+    assert reader.blueprints()
