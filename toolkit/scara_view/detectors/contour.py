@@ -1,0 +1,438 @@
+"""The paper's measurement: colour mask, contours, circular blobs of the right size.
+
+For each marker colour: convert the search window to HSV, threshold it with
+the marker's HSV boxes (`colour.hsv_mask`), clean the mask (morphological
+opening, which removes speckle, then closing, which bridges small gaps), and
+take the external contours, filled (which fills the holes a specular highlight
+leaves). A contour is a candidate when
+
+* its area is at least ``min_area`` and the diameter of its fitted circle lies
+  in ``diameter_px`` (the expected apparent size), and
+* its *circularity* is at least ``min_circularity``.
+
+Circularity here is ``sqrt(l_min / l_max) * A / A_hull``: the axis ratio of
+the blob's inertia ellipse (second moments) times its solidity. It is 1 for a
+disc, 0.5 for a 2:1 ellipse, low for a crescent, and unlike ``4 pi A / P^2``
+it is not biased low for small digitised discs (a 20 px disc scores 0.83 on
+``4 pi A / P^2``).
+
+Centre (``centre`` option)
+--------------------------
+``limb`` (default)
+    Starts from ``circle``, then finds the edge on the image's colours along
+    rays (`circle.limb_points`: where the colour is half marker, half
+    background) and fits a robust circle to those sub-pixel points. Unlike
+    any threshold, it is not pulled towards the lit side of a shaded sphere
+    or by JPEG's blurred chroma (see ``benchmarks/`` and ``tests/detectors``).
+``circle``
+    `circle.fit_circle_robust` on the outline of the (grown) mask: a
+    least-squares circle through the limb, ignoring outline points well
+    inside the circle (where the mask fell short of the edge).
+``centroid``
+    The paper's: the centroid of the filled contour (image moments).
+``ellipse``
+    ``cv2.fitEllipse`` on the outline.
+``enclosing``
+    ``cv2.minEnclosingCircle`` of the outline.
+
+Score
+-----
+``circularity * fill``, with ``fill = min(1, A / (pi R^2))`` the share of the
+fitted circle the blob covers: 1 for a full disc seen whole.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .base import (
+    NO_COLOUR,
+    REJECTED_SHAPE,
+    REJECTED_SIZE,
+    Detector,
+    MarkerObservation,
+    SearchHint,
+)
+from .circle import fit_circle_robust, limb_points
+from .colour import Window, hsv_mask, hysteresis_mask, search_window, to_hsv
+
+REFERENCE_SIZE = (1920, 1440)
+# At 1920x1440 with the project's fisheye, 25 mm spheres 300-900 mm away are
+# about 20-70 px across; the defaults leave a margin either side.
+REFERENCE_DIAMETER_PX = (14.0, 100.0)
+CENTRE_METHODS = ("limb", "circle", "centroid", "ellipse", "enclosing")
+
+
+def image_scale(image_size: tuple[int, int]) -> float:
+    """Linear scale of an image relative to the reference 1920x1440."""
+    return float(np.sqrt(image_size[0] * image_size[1]
+                         / (REFERENCE_SIZE[0] * REFERENCE_SIZE[1])))
+
+
+def default_diameter_px(image_size: tuple[int, int]) -> tuple[float, float]:
+    """Expected marker diameters ``(min, max)`` in pixels, scaled to the image size."""
+    s = image_scale(image_size)
+    return (REFERENCE_DIAMETER_PX[0] * s, REFERENCE_DIAMETER_PX[1] * s)
+
+
+@dataclass
+class Candidate:
+    """A blob that passed the colour test, measured."""
+
+    uv: np.ndarray
+    radius: float
+    area: float
+    circularity: float
+    score: float
+
+
+def circularity(contour: np.ndarray, area: float | None = None) -> float:
+    """``sqrt(l_min / l_max) * A / A_hull`` of a contour (see the module docstring)."""
+    m = cv2.moments(contour)
+    if m["m00"] <= 0:
+        return 0.0
+    mu20, mu02, mu11 = m["mu20"] / m["m00"], m["mu02"] / m["m00"], m["mu11"] / m["m00"]
+    common = np.sqrt(((mu20 - mu02) / 2) ** 2 + mu11 ** 2)
+    lmax = (mu20 + mu02) / 2 + common
+    lmin = (mu20 + mu02) / 2 - common
+    ratio = np.sqrt(max(lmin, 0.0) / lmax) if lmax > 0 else 0.0
+    a = m["m00"] if area is None else area
+    hull = cv2.contourArea(cv2.convexHull(contour))
+    solidity = min(1.0, a / hull) if hull > 0 else 0.0
+    return float(ratio * solidity)
+
+
+def contour_centre(contour: np.ndarray, method: str = "circle") -> tuple[np.ndarray, float]:
+    """Centre and radius of a blob from its outline (``(N, 1, 2)`` int contour).
+
+    Outline points are the centres of the blob's boundary pixels, half a
+    pixel inside its edge, so the fitted radius is increased by 0.5 px.
+    """
+    pts = contour.reshape(-1, 2).astype(np.float64)
+    if method == "circle" and len(pts) >= 6:
+        c, r, _, _ = fit_circle_robust(pts)
+        return c, r + 0.5
+    if method == "ellipse" and len(pts) >= 5:
+        (cx, cy), (a, b), _ = cv2.fitEllipse(pts.astype(np.float32))
+        return np.array([cx, cy]), 0.25 * (a + b) + 0.5
+    if method == "enclosing" or method in ("circle", "ellipse"):
+        (cx, cy), r = cv2.minEnclosingCircle(pts.astype(np.float32))
+        return np.array([cx, cy]), float(r) + 0.5
+    m = cv2.moments(contour)
+    if m["m00"] <= 0:
+        return pts.mean(axis=0), 0.0
+    return (np.array([m["m10"] / m["m00"], m["m01"] / m["m00"]]),
+            float(np.sqrt(m["m00"] / np.pi)) + 0.5)
+
+
+def refine_limb(image: np.ndarray, uv, radius: float, rounds: int = 2,
+                min_points: int = 12) -> tuple[np.ndarray, float, int]:
+    """Refine a rough circle on the image's colours: `circle.limb_points` + robust fit.
+
+    Returns the centre, the radius and the number of edge points used (0 when
+    there were too few and the rough circle comes back unchanged).
+    """
+    c, r, used = np.asarray(uv, float), float(radius), 0
+    for _ in range(rounds):
+        pts = limb_points(image, c, r)
+        if len(pts) < min_points:
+            break
+        c2, r2, _, kept = fit_circle_robust(pts, inside_tol=1.0, outside_tol=1.0)
+        if not np.isfinite(c2).all() or np.hypot(*(c2 - c)) > max(2.0, 0.5 * r):
+            break
+        moved = np.hypot(*(c2 - c))
+        c, r, used = c2, r2, int(kept.sum())
+        if moved < 0.2:
+            break
+    return c, r, used
+
+
+def clean_mask(mask: np.ndarray, open_px: int = 3, close_px: int = 5) -> np.ndarray:
+    """Morphological opening then closing with elliptical kernels (sizes in pixels)."""
+    if open_px >= 2:
+        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (open_px, open_px))
+        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, k)
+    if close_px >= 2:
+        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_px, close_px))
+        mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, k)
+    return mask
+
+
+def _grow_blob(hsv: np.ndarray, contour: np.ndarray, hsv_ranges, grow, open_px, close_px):
+    """Regrow one blob with `colour.hysteresis_mask` in its padded bounding box.
+
+    Returns the grown blob's outer contour (window coordinates), or the
+    input contour when growing finds nothing better.
+    """
+    x, y, w, h = cv2.boundingRect(contour)
+    pad = int(max(3, 0.35 * max(w, h)))
+    H, W = hsv.shape[:2]
+    x0, y0 = max(0, x - pad), max(0, y - pad)
+    x1, y1 = min(W, x + w + pad), min(H, y + h + pad)
+    sub = hsv[y0:y1, x0:x1]
+    seed = np.zeros(sub.shape[:2], np.uint8)
+    cv2.drawContours(seed, [contour - np.array([x0, y0])], -1, 255, thickness=cv2.FILLED)
+    grown = clean_mask(hysteresis_mask(sub, hsv_ranges, *grow, strong=seed), open_px, close_px)
+    cs, _ = cv2.findContours(grown, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not cs:
+        return contour
+    best = max(cs, key=cv2.contourArea)
+    return best + np.array([x0, y0], dtype=best.dtype)
+
+
+def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
+                    diameter_px=(14.0, 100.0), min_area: float | None = None,
+                    min_circularity: float = 0.7, centre: str = "limb",
+                    grow=(0.7, 0.3), open_px: int = 3, close_px: int = 5,
+                    image: np.ndarray | None = None) -> tuple[list[Candidate], str]:
+    """Find and measure the marker-like blobs of one colour in an HSV window.
+
+    Steps: `colour.hsv_mask`, `clean_mask`, external contours; each blob that
+    is not too small is regrown into its shaded parts (`colour.hysteresis_mask`,
+    in its own bounding box only, so a full frame costs no more than the plain
+    mask), filled, tested for size and circularity and given a centre.
+
+    Parameters
+    ----------
+    hsv : (H, W, 3) uint8 ndarray
+        HSV of the search window.
+    hsv_ranges : array_like, (R, 2, 3)
+        The marker's HSV boxes.
+    offset : (2,) array_like
+        ``(u, v)`` of the window's top-left pixel in the raw image.
+    diameter_px : (float, float)
+        Accepted diameters of the fitted circle.
+    min_area : float, optional
+        Smallest blob area in px^2; default half the area of the smallest disc.
+    min_circularity : float
+        See `circularity`.
+    centre : str
+        One of `CENTRE_METHODS`; ``limb`` needs `image`.
+    grow : (float, float) or None
+        S and V factors of the hysteresis regrowth; None keeps the plain mask.
+    open_px, close_px : int
+        Kernel sizes of `clean_mask`.
+    image : (H, W, 3) ndarray, optional
+        The raw frame the window was cut from (for ``centre='limb'``).
+
+    Returns
+    -------
+    candidates : list of Candidate
+        Best score first, in raw-image pixels.
+    reason : str
+        Empty when there are candidates, else the miss reason with detail.
+    """
+    dmin, dmax = diameter_px
+    if min_area is None:
+        min_area = 0.5 * np.pi * (dmin / 2) ** 2
+    max_area = 1.2 * np.pi * (dmax / 2) ** 2
+    raw = hsv_mask(hsv, hsv_ranges)
+    n_raw = cv2.countNonZero(raw)
+    if n_raw == 0:
+        return [], f"{NO_COLOUR}: no pixel passed the HSV test"
+    mask = clean_mask(raw, open_px, close_px)
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not contours:
+        return [], (f"{REJECTED_SIZE}: only speckle ({n_raw} px) passed the HSV test, "
+                    f"removed by the {open_px} px opening")
+    off = np.asarray(offset, dtype=np.float64)
+    out: list[Candidate] = []
+    small = large = 0
+    largest = 0.0
+    smallest_d, biggest_d = np.inf, 0.0
+    shape_rejects: list[float] = []
+    for c in contours:
+        if grow is not None and cv2.contourArea(c) >= 0.25 * min_area:
+            c = _grow_blob(hsv, c, hsv_ranges, grow, open_px, close_px)
+        area = cv2.contourArea(c) + 0.5 * cv2.arcLength(c, True)  # pixel-count area
+        largest = max(largest, area)
+        if area < min_area:
+            small += 1
+            continue
+        if area > max_area:
+            large += 1
+            continue
+        circ = circularity(c, area)
+        if circ < min_circularity:
+            shape_rejects.append(circ)
+            continue
+        uv, r = contour_centre(c, "circle" if centre == "limb" else centre)
+        uv = uv + off
+        if centre == "limb" and image is not None:
+            uv, r, _ = refine_limb(image, uv, r)
+        d = 2 * r
+        if d < dmin:
+            small += 1
+            smallest_d = min(smallest_d, d)
+            continue
+        if d > dmax:
+            large += 1
+            biggest_d = max(biggest_d, d)
+            continue
+        fill = min(1.0, area / (np.pi * r * r))
+        out.append(Candidate(uv, r, area, circ, float(np.clip(circ * fill, 0, 1))))
+    if out:
+        out.sort(key=lambda c: -c.score)
+        return out, ""
+    n = len(contours)
+    if shape_rejects:
+        return [], (f"{REJECTED_SHAPE}: {len(shape_rejects)} of {n} blob(s) of the right size, "
+                    f"best circularity {max(shape_rejects):.2f} < {min_circularity:.2f}")
+    if large and not small:
+        detail = (f"largest diameter {biggest_d:.0f} px > {dmax:.0f}" if biggest_d > 0
+                  else f"largest {largest:.0f} px^2 > {max_area:.0f}")
+        return [], f"{REJECTED_SIZE}: {n} blob(s) too large, {detail}"
+    if np.isfinite(smallest_d) and largest >= min_area:
+        detail = f"fitted diameter {smallest_d:.1f} px < {dmin:.0f}"
+    else:
+        detail = f"largest {largest:.0f} px^2 < {min_area:.0f}"
+    return [], f"{REJECTED_SIZE}: {n} blob(s) too small, {detail}"
+
+
+def observation(marker: str, candidates: Sequence[Candidate], reason: str,
+                **extra) -> MarkerObservation:
+    """A `MarkerObservation` from measured candidates (best first)."""
+    if not candidates:
+        return MarkerObservation.miss(marker, reason, **extra)
+    best = candidates[0]
+    return MarkerObservation(
+        marker=marker, found=True, uv=np.asarray(best.uv, float).copy(), score=best.score,
+        candidates=np.array([c.uv for c in candidates], float).reshape(-1, 2),
+        candidate_scores=np.array([c.score for c in candidates], float),
+        radius_px=float(best.radius),
+        extra={"candidate_radii": np.array([c.radius for c in candidates], float), **extra},
+    )
+
+
+class FrameCache:
+    """HSV windows and masks of one frame, shared by markers that search alike."""
+
+    def __init__(self, image: np.ndarray):
+        self.image = image
+        self._hsv: dict[tuple, np.ndarray] = {}
+        self._full: np.ndarray | None = None
+
+    def hsv(self, win: Window) -> np.ndarray:
+        h, w = self.image.shape[:2]
+        if self._full is not None:
+            return win.crop(self._full)
+        key = (win.x0, win.y0, win.x1, win.y1)
+        if key not in self._hsv:
+            hsv = to_hsv(win.crop(self.image))
+            if win.shape == (h, w):
+                self._full = hsv
+            self._hsv[key] = hsv
+        return self._hsv[key]
+
+
+class ContourDetector(Detector):
+    """HSV mask + contours + circular blobs (the paper's Kalman-filter measurement).
+
+    Parameters
+    ----------
+    markers, image_size, camera
+        See `Detector`.
+    diameter_px : (float, float), optional
+        Accepted apparent marker diameters in pixels; default
+        `default_diameter_px` (14-100 px at 1920x1440, scaled with the image).
+    min_area : float, optional
+        Smallest blob area in px^2; default half the smallest disc. The paper
+        used 900 px^2 at 1920x1440.
+    min_circularity : float
+        Default 0.7 (a 1.4:1 ellipse).
+    centre : {'limb', 'circle', 'centroid', 'ellipse', 'enclosing'}
+        Sub-pixel centre method (see the module docstring).
+    open_px, close_px : int, optional
+        Kernel sizes of the mask cleaning; default scaled with the smallest diameter.
+    grow : (float, float) or None
+        Factors ``(s, v)`` on the S and V lower bounds of the hysteresis mask
+        that recovers the shaded underside (`colour.hysteresis_mask`); default
+        ``(0.7, 0.3)``. None uses the plain HSV mask (the paper's).
+    """
+
+    name = "contour"
+
+    def __init__(self, markers, image_size, camera=None, *, diameter_px=None,
+                 min_area: float | None = None, min_circularity: float = 0.7,
+                 centre: str = "limb", open_px: int | None = None,
+                 close_px: int | None = None, grow: tuple[float, float] | None = (0.7, 0.3),
+                 **options):
+        super().__init__(markers, image_size, camera, **options)
+        if centre not in CENTRE_METHODS:
+            raise ValueError(f"unknown centre method {centre!r}; valid: {', '.join(CENTRE_METHODS)}")
+        self.diameter_px = _check_diameter(diameter_px, image_size)
+        if not 0 <= min_circularity <= 1:
+            raise ValueError(f"min_circularity must be in [0, 1], got {min_circularity}")
+        self.min_area = min_area
+        self.min_circularity = float(min_circularity)
+        self.centre = centre
+        dmin = self.diameter_px[0]
+        self.open_px = int(open_px) if open_px is not None else (3 if dmin >= 8 else 0)
+        self.close_px = int(close_px) if close_px is not None else max(3, int(dmin / 4) | 1)
+        self.grow = None if grow is None else (float(grow[0]), float(grow[1]))
+        self._spec = {m.name: m for m in self.markers}
+
+    def detect(self, frame, hints: Mapping[str, SearchHint] | None = None,
+               markers: Sequence[str] | None = None) -> dict[str, MarkerObservation]:
+        names = _requested(self, markers)
+        cache = FrameCache(frame.image)
+        done: dict[tuple, tuple[list[Candidate], str]] = {}
+        out = {}
+        for name in names:
+            spec = self._spec[name]
+            hint = (hints or {}).get(name)
+            win, why = search_window(hint, self.image_size, self.camera,
+                                     pad=self.diameter_px[1] / 2)
+            if win is None:
+                out[name] = MarkerObservation.miss(name, why)
+                continue
+            key = (win.x0, win.y0, win.x1, win.y1, spec.hsv_array().tobytes())
+            if key not in done:
+                cands, why = find_candidates(
+                    cache.hsv(win), spec.hsv_ranges, win.offset, diameter_px=self.diameter_px,
+                    min_area=self.min_area, min_circularity=self.min_circularity,
+                    centre=self.centre, grow=self.grow, open_px=self.open_px,
+                    close_px=self.close_px, image=frame.image)
+                cands, why = drop_out_of_view(cands, why, self.camera)
+                done[key] = (cands, why)
+            cands, why = done[key]
+            out[name] = observation(name, cands, why)
+        return out
+
+
+def drop_out_of_view(cands, why, camera):
+    """Drop candidates outside the fisheye circle (folded-over image there)."""
+    if camera is None or not cands:
+        return cands, why
+    ok = camera.in_view(np.array([c.uv for c in cands]))
+    kept = [c for c, k in zip(cands, ok, strict=True) if k]
+    if not kept:
+        from .base import OUTSIDE_VIEW
+        return [], f"{OUTSIDE_VIEW}: {len(cands)} blob(s) only outside the fisheye circle"
+    return kept, why
+
+
+def _check_diameter(diameter_px, image_size):
+    if diameter_px is None:
+        return default_diameter_px(image_size)
+    try:
+        lo, hi = (float(x) for x in diameter_px)
+    except (TypeError, ValueError):
+        raise ValueError(f"diameter_px must be (min, max) in pixels, got {diameter_px!r}") from None
+    if not 0 < lo < hi:
+        raise ValueError(f"diameter_px must be (min, max) with 0 < min < max, got {diameter_px!r}")
+    return (lo, hi)
+
+
+def _requested(det: Detector, markers):
+    known = [m.name for m in det.markers]
+    if markers is None:
+        return known
+    bad = [m for m in markers if m not in known]
+    if bad:
+        raise ValueError(f"unknown marker(s) {', '.join(bad)}; this session has {', '.join(known)}")
+    return list(markers)
