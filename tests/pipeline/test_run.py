@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
+from scara_view.detectors.synthetic import GREEN_BGR, RED_BGR, Blob
 from scara_view.pipeline import Pipeline, parse_pipeline
 from scara_view.session.frames import Frame
-from synthrig import GREEN_BGR, RED_BGR, Blob
 
 
 def _pipeline(synth, text="default", **kw):

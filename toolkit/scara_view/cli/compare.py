@@ -1,0 +1,53 @@
+"""``scara-view compare``: several pipelines over the same frames, side by side."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from ..rerun_log.blueprints import compare_blueprint
+from ..rerun_log.sinks import output_options
+from ..session.session import Session
+from .main import friendly_errors
+from .replay import pipeline_options, resolve_specs, run_and_log
+
+DEFAULT = ("paper-kf", "paper-pf")
+
+
+@click.command("compare")
+@click.argument("session", type=click.Path(exists=True, file_okay=False, path_type=Path))
+@pipeline_options
+@click.option("--frames", metavar="START:STOP[:STEP]", help="Compare only these frames.")
+@click.option("--export", type=click.Path(dir_okay=False, path_type=Path),
+              help="Write every pipeline's estimates to this CSV (one row per frame and pipeline).")
+@click.option("--undistort-every", default=0, show_default=True, metavar="N",
+              type=click.IntRange(min=0), help="Log the undistorted frame every N-th frame (0: never).")
+@click.option("--undistort-scale", default=0.5, show_default=True, type=click.FloatRange(0.05, 1.0),
+              help="Size of the logged undistorted frame relative to the raw frame.")
+@click.option("--no-images", is_flag=True, help="Do not log camera images.")
+@output_options
+@friendly_errors
+def compare(session, pipelines, presets, frames, export, undistort_every, undistort_scale,
+            no_images, output):
+    """Run several pipelines over the same frames of SESSION in one pass, side by side.
+
+    The recording has one camera view per pipeline with its own detections,
+    tracks and particles, one world-plane view with every pipeline's arm and the
+    encoder arm, joint-angle and error plots that overlay all pipelines and the
+    encoders, and the event log, on one timeline: scrubbing moves every view.
+
+    Without --pipeline/--preset it compares the paper's two pipelines,
+    paper-kf (HSV contours + Kalman) and paper-pf (HSV particle filter).
+
+    \b
+    Examples:
+      scara-view compare sessions/demo
+      scara-view compare sessions/demo --preset paper-kf --preset default
+      scara-view compare sessions/demo -p contour+kalman -p 'blob(method=log)+kalman'
+    """
+    s = Session(session)
+    specs = resolve_specs(pipelines, presets, default=DEFAULT)
+    run_and_log(s, specs, command="compare", output=output, frames=frames, export=export,
+                undistort_every=undistort_every, undistort_scale=undistort_scale,
+                log_images=not no_images, blueprint=compare_blueprint)
