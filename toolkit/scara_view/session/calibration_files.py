@@ -22,6 +22,8 @@ from .errors import SessionError
 def _open_read(path: Path) -> cv2.FileStorage:
     if not path.is_file():
         raise SessionError(path, "file does not exist")
+    if path.stat().st_size == 0:
+        raise SessionError(path, "empty file")
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_FORMAT_YAML)
     except cv2.error as e:
@@ -46,29 +48,62 @@ def _matrix(fs, path, key, shape=None) -> np.ndarray:
     return m
 
 
-def _real(fs, key, default=float("nan")) -> float:
+def _real(fs, path, key, default=float("nan")) -> float:
     node = fs.getNode(key)
-    return default if node.empty() else float(node.real())
+    if node.empty():
+        return default
+    if not (node.isReal() or node.isInt()):
+        raise SessionError(path, f"'{key}' must be a number")
+    return float(node.real())
 
 
-def read_camera(path) -> CameraModel:
-    """Read ``camera.yaml`` into a `CameraModel`."""
+def _size(fs, path, key) -> int:
+    node = fs.getNode(key)
+    if node.empty():
+        raise SessionError(path, f"missing required field '{key}'")
+    if not node.isInt() or node.real() <= 0:
+        raise SessionError(path, f"'{key}' must be a positive integer (pixels)")
+    return int(node.real())
+
+
+def read_camera(path, default_model: str | None = None) -> CameraModel:
+    """Read ``camera.yaml`` into a `CameraModel`.
+
+    Parameters
+    ----------
+    path : str or Path
+    default_model : {'fisheye', 'pinhole'}, optional
+        The model when the file has no ``camera_model`` (files written by
+        OpenCV's own samples have none). Without it, 4 distortion coefficients
+        mean fisheye and any other number pinhole.
+
+    Raises
+    ------
+    SessionError
+        Naming the field: missing, not a matrix of the right shape, not finite,
+        an unknown model, a coefficient count the model does not have.
+    """
     path = Path(path)
     fs = _open_read(path)
     try:
         model_node = fs.getNode("camera_model")
-        model = "fisheye" if model_node.empty() else model_node.string()
-        if model not in ("fisheye", "pinhole"):
-            raise SessionError(path, f"'camera_model' must be fisheye or pinhole, got {model!r}")
-        w, h = fs.getNode("image_width"), fs.getNode("image_height")
-        if w.empty() or h.empty():
-            raise SessionError(path, "missing required field 'image_width' / 'image_height'")
-        size = (int(w.real()), int(h.real()))
+        model = None
+        if not model_node.empty():
+            model = model_node.string().strip()
+            if model not in ("fisheye", "pinhole"):
+                raise SessionError(path, "'camera_model' must be fisheye or pinhole, got "
+                                   f"{model or model_node.real()!r}")
+        size = (_size(fs, path, "image_width"), _size(fs, path, "image_height"))
         K = _matrix(fs, path, "camera_matrix", (3, 3))
-        D = _matrix(fs, path, "distortion_coefficients").ravel()
-        rms = _real(fs, "rms_px")
+        D = _matrix(fs, path, "distortion_coefficients")
+        if min(D.shape) != 1:
+            raise SessionError(path, f"'distortion_coefficients' must be 1xN, got {D.shape}")
+        D = D.ravel()
+        rms = _real(fs, path, "rms_px")
     finally:
         fs.release()
+    if model is None:
+        model = default_model or ("fisheye" if D.size == 4 else "pinhole")
     try:
         return CameraModel(model, K, D, size, rms)
     except ValueError as e:
@@ -81,7 +116,7 @@ def read_plane(path) -> PlaneHomography:
     fs = _open_read(path)
     try:
         H = _matrix(fs, path, "world_to_normalized", (3, 3))
-        rms = _real(fs, "rms_mm")
+        rms = _real(fs, path, "rms_mm")
     finally:
         fs.release()
     try:

@@ -1,27 +1,32 @@
 """``encoders.csv``: ground-truth joint angles, interpolated to frame times.
 
 Columns ``t,joint1,joint2`` in radians, or ``t,joint1_counts,joint2_counts``
-with ``[arm] counts_per_rev`` (and optional ``zero_counts``) in the manifest:
-``angle = 2 pi (counts - zero) / counts_per_rev``.
+with ``[arm] counts_per_rev`` (and optional ``zero_counts``) in the manifest::
+
+    angle = 2 pi (counts - zero_counts) / counts_per_rev
+
+then wrapped to ``(-pi, pi]``. When a file has both sets of columns, the
+radians win. Extra columns are ignored.
 
 Samples need not match frame times. `EncoderTrack.at` interpolates linearly
-between samples (on the unwrapped angle, so a crossing of +-pi does not swing
-through zero) and returns NaN outside ``[t_first, t_last]``: never extrapolate.
+between samples, on the unwrapped angle, so that a crossing of +-pi goes the
+short way (``+179 deg -> -179 deg`` passes through 180, not through 0), and
+returns NaN outside ``[t_first, t_last]``: never extrapolate.
 """
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..geometry.kinematics import wrap_angle
+from .csv_tables import number, read_table
 from .errors import SessionError
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class EncoderTrack:
     """Encoder samples: times ``t (N,)`` and angles ``joints (N, 2)`` in radians."""
 
@@ -30,7 +35,19 @@ class EncoderTrack:
     source: str = "radians"  # or "counts"
 
     def at(self, t) -> np.ndarray:
-        """Joint angles ``(..., 2)`` at times `t`; NaN outside the sampled span."""
+        """Joint angles at times `t`, interpolated linearly.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Seconds.
+
+        Returns
+        -------
+        joints : ndarray, shape ``t.shape + (2,)``
+            Radians in ``(-pi, pi]``; exactly the sample at a sample time, NaN
+            outside ``[t_first, t_last]`` (and for NaN times).
+        """
         t = np.asarray(t, dtype=np.float64)
         flat = t.ravel()
         out = np.full((flat.size, 2), np.nan)
@@ -38,62 +55,77 @@ class EncoderTrack:
         for j in range(2):
             un = np.unwrap(self.joints[:, j])
             out[inside, j] = wrap_angle(np.interp(flat[inside], self.t, un))
+        # At a sample time return the sample itself (unwrap/wrap may move it by an ulp).
+        k = np.searchsorted(self.t, flat[inside])
+        k = np.minimum(k, len(self.t) - 1)
+        exact = self.t[k] == flat[inside]
+        rows = np.flatnonzero(inside)[exact]
+        out[rows] = self.joints[k[exact]]
         return out.reshape(t.shape + (2,))
+
+    def covers(self, t) -> np.ndarray:
+        """True where a time lies inside the sampled span ``[t_first, t_last]``."""
+        t = np.asarray(t, dtype=np.float64)
+        return (t >= self.t[0]) & (t <= self.t[-1])
 
     @property
     def span(self) -> tuple[float, float]:
+        """``(t_first, t_last)`` in seconds."""
         return float(self.t[0]), float(self.t[-1])
+
+    def __len__(self) -> int:
+        return len(self.t)
 
 
 def read_encoders(path: Path, counts_per_rev=None, zero_counts=(0.0, 0.0)) -> EncoderTrack:
     """Read ``encoders.csv``.
 
+    Parameters
+    ----------
+    path : Path
+    counts_per_rev : (float, float), optional
+        ``[arm] counts_per_rev``; needed for a file of counts.
+    zero_counts : (float, float)
+        ``[arm] zero_counts``: the counts at angle 0.
+
+    Returns
+    -------
+    EncoderTrack
+
     Raises
     ------
     SessionError
-        Wrong columns, a value that is not a number, times that do not increase,
-        counts without ``counts_per_rev``.
+        Naming the row: wrong columns, a value that is not a number, times that
+        do not strictly increase, counts without ``counts_per_rev``, no sample.
     """
     path = Path(path)
-    with open(path, newline="", encoding="utf-8") as fh:
-        reader = csv.DictReader(fh)
-        cols = reader.fieldnames or []
-        if "t" in cols and "joint1" in cols and "joint2" in cols:
-            keys, source = ("joint1", "joint2"), "radians"
-        elif "t" in cols and "joint1_counts" in cols and "joint2_counts" in cols:
-            keys, source = ("joint1_counts", "joint2_counts"), "counts"
-            if counts_per_rev is None:
-                raise SessionError(
-                    path, "has encoder counts but session.toml [arm] sets no counts_per_rev"
-                )
-        else:
+    table = read_table(path)
+    if table.has("t", "joint1", "joint2"):
+        keys, source = ("joint1", "joint2"), "radians"
+    elif table.has("t", "joint1_counts", "joint2_counts"):
+        keys, source = ("joint1_counts", "joint2_counts"), "counts"
+        if counts_per_rev is None:
             raise SessionError(
-                path, "needs columns t,joint1,joint2 (radians) or t,joint1_counts,joint2_counts; "
-                f"has {','.join(cols) or 'none'}",
+                path, "has encoder counts but session.toml [arm] sets no counts_per_rev"
             )
-        rows = []
-        for line, row in enumerate(reader, start=2):
-            vals = []
-            for k in ("t",) + keys:
-                try:
-                    v = float(row[k])
-                except (TypeError, ValueError):
-                    raise SessionError(path, f"{k} {row[k]!r} is not a number", f"line {line}")
-                if not np.isfinite(v):
-                    raise SessionError(path, f"{k} {row[k]!r} is not finite", f"line {line}")
-                vals.append(v)
-            rows.append(vals)
-    if len(rows) < 2:
-        raise SessionError(path, f"needs at least 2 samples to interpolate, has {len(rows)}")
-    a = np.asarray(rows)
+    else:
+        raise SessionError(
+            path, "needs columns t,joint1,joint2 (radians) or t,joint1_counts,joint2_counts; "
+            f"has {','.join(table.columns) or 'none'}",
+        )
+    if not table.rows:
+        raise SessionError(path, "has a header but no samples")
+    a = np.array([[number(table, line, row, k) for k in ("t",) + keys]
+                  for line, row in table.rows])
     bad = np.flatnonzero(np.diff(a[:, 0]) <= 0)
     if bad.size:
+        i = int(bad[0])
         raise SessionError(
-            path, f"t must increase: {a[bad[0] + 1, 0]} follows {a[bad[0], 0]}",
-            f"line {int(bad[0]) + 3}",
+            path, f"t must strictly increase: t={a[i + 1, 0]:g} follows t={a[i, 0]:g} "
+            f"(line {table.rows[i][0]})", f"line {table.rows[i + 1][0]}",
         )
     joints = a[:, 1:3]
     if source == "counts":
         cpr = np.asarray(counts_per_rev, dtype=np.float64)
         joints = 2 * np.pi * (joints - np.asarray(zero_counts, dtype=np.float64)) / cpr
-    return EncoderTrack(a[:, 0].copy(), wrap_angle(joints), source)
+    return EncoderTrack(a[:, 0].copy(), np.asarray(wrap_angle(joints)).reshape(-1, 2), source)

@@ -1,13 +1,16 @@
 """Frames of a session, streamed one at a time from ``frames/`` or a video file.
 
-Nothing here holds more than one decoded frame: `iter_frames` reads, decodes
-and yields. JPEG frames keep their file bytes so that Rerun can log them
-without re-encoding.
+Nothing here holds more than one decoded frame: `iter_image_files` and
+`iter_video` read, decode and yield. JPEG frames keep their file bytes so that
+Rerun can log them without re-encoding.
+
+A frame that cannot be read or decoded is not skipped silently: it is yielded
+as a `Frame` with ``image=None`` and ``error`` set, at its own index, and the
+stream goes on with the next frame.
 """
 
 from __future__ import annotations
 
-import csv
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -16,10 +19,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from .csv_tables import number, read_table
 from .errors import SessionError
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 JPEG_SUFFIXES = (".jpg", ".jpeg")
+_JPEG_MAGIC = b"\xff\xd8\xff"
 
 
 @dataclass
@@ -55,16 +60,33 @@ class Frame:
 
 
 def natural_key(name: str):
-    """Sort key where digit runs compare as numbers: ``f2 < f10``."""
-    return [int(p) if p.isdigit() else p.lower() for p in re.split(r"(\d+)", name)]
+    """Sort key where digit runs compare as numbers: ``f2 < f10``.
+
+    Letters compare case-insensitively; names equal under that rule
+    (``f01``/``f1``, ``F1``/``f1``) are ordered by the name itself, so the
+    order never depends on the file system.
+    """
+    parts = [int(p) if p.isdigit() else p.lower() for p in re.split(r"(\d+)", name)]
+    return parts, name
+
+
+def video_frame_name(video: str, index: int) -> str:
+    """The name of frame `index` of a video session: ``<video file name>#<index>``."""
+    return f"{Path(video).name}#{index}"
 
 
 def list_frame_files(frames_dir: Path) -> list[str]:
-    """Image file names in ``frames/``, naturally sorted."""
+    """Image file names in ``frames/``, naturally sorted.
+
+    Suffixes are matched case-insensitively (``.PNG`` is a PNG). Hidden files
+    (names starting with ``.``, such as macOS ``._f1.png``) and sub-folders are
+    ignored.
+    """
+    frames_dir = Path(frames_dir)
     if not frames_dir.is_dir():
         raise SessionError(frames_dir, "frames/ folder is missing (or name a video in [frames])")
     names = [p.name for p in frames_dir.iterdir()
-             if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES]
+             if p.suffix.lower() in IMAGE_SUFFIXES and not p.name.startswith(".") and p.is_file()]
     if not names:
         raise SessionError(
             frames_dir, f"no images ({' '.join(IMAGE_SUFFIXES)}) in frames/"
@@ -72,101 +94,211 @@ def list_frame_files(frames_dir: Path) -> list[str]:
     return sorted(names, key=natural_key)
 
 
-def read_frame_times(path: Path, files: list[str]) -> np.ndarray:
-    """Timestamps of `files` from ``frames.csv`` (columns ``file,t``).
+def _row_file(cell: str, known: set[str]) -> str:
+    """A frames.csv / annotations.csv ``file`` cell as a frame name (``frames/`` prefix allowed)."""
+    cell = cell.replace("\\", "/")
+    if cell not in known:
+        for prefix in ("./frames/", "frames/"):
+            if cell.startswith(prefix) and cell[len(prefix):] in known:
+                return cell[len(prefix):]
+    return cell
 
-    Every frame file needs a row; rows must follow frame order with strictly
-    increasing times.
+
+def read_frame_times(path: Path, files: list[str], video: str | None = None) -> np.ndarray:
+    """Timestamps of the frames from ``frames.csv`` (columns ``file,t``; extra columns allowed).
+
+    For a folder of images, each row names a file in ``frames/`` (a leading
+    ``frames/`` is allowed); every frame needs exactly one row, rows may come in
+    any order, and no row may name a file that is not a frame. For a video,
+    row *i* (in file order) is the time of frame *i*; the ``file`` column is
+    optional and, when it holds ``<video>#<i>`` or ``<i>``, must match the row.
+    Either way times must strictly increase in frame order.
+
+    Parameters
+    ----------
+    path : Path
+        ``frames.csv``.
+    files : list of str
+        The frame names, in frame order.
+    video : str, optional
+        The video file name, for a video session.
+
+    Returns
+    -------
+    t : (N,) ndarray
+        Seconds, in frame order.
+
+    Raises
+    ------
+    SessionError
+        Naming the row: a missing column, a time that is not a number, a file
+        that is not a frame, a frame listed twice or not at all, times that do
+        not increase.
     """
-    times: dict[str, float] = {}
-    with open(path, newline="", encoding="utf-8") as fh:
-        reader = csv.DictReader(fh)
-        cols = reader.fieldnames or []
-        if "file" not in cols or "t" not in cols:
-            raise SessionError(path, f"needs columns file,t; has {','.join(cols) or 'none'}")
-        for row_no, row in enumerate(reader, start=2):
-            try:
-                t = float(row["t"])
-            except (TypeError, ValueError):
-                raise SessionError(path, f"t {row['t']!r} is not a number", f"line {row_no}")
-            if not np.isfinite(t):
-                raise SessionError(path, f"t {row['t']!r} is not finite", f"line {row_no}")
-            if row["file"] in times:
-                raise SessionError(path, f"file {row['file']!r} listed twice", f"line {row_no}")
-            times[row["file"]] = t
+    table = read_table(path)
+    need = ("t",) if video else ("file", "t")
+    if not table.has(*need):
+        raise SessionError(
+            path, f"needs columns {','.join(need)}; has {','.join(table.columns) or 'none'}"
+        )
+    if video:
+        return _video_times(table, files, video)
+    known = set(files)
+    times: dict[str, tuple[float, int]] = {}
+    for line, row in table.rows:
+        name = _row_file(row["file"], known)
+        if not name:
+            raise SessionError(path, "'file' is empty", f"line {line}")
+        t = number(table, line, row, "t")
+        if name not in known:
+            why = ("no such file in frames/" if not (path.parent / "frames" / name).exists()
+                   else "not an image in frames/")
+            raise SessionError(path, f"file {row['file']!r} is not a frame ({why})", f"line {line}")
+        if name in times:
+            raise SessionError(path, f"file {name!r} listed twice (first on line "
+                               f"{times[name][1]})", f"line {line}")
+        times[name] = (t, line)
     missing = [f for f in files if f not in times]
     if missing:
         raise SessionError(
-            path, f"{len(missing)} frame(s) have no timestamp, first {missing[0]!r}"
+            path, f"{len(missing)} frame(s) of frames/ have no row, first {missing[0]!r}; "
+            "every frame needs a time"
         )
-    t = np.array([times[f] for f in files])
+    t = np.array([times[f][0] for f in files])
     bad = np.flatnonzero(np.diff(t) <= 0)
     if bad.size:
         i = int(bad[0])
+        a, b = files[i], files[i + 1]
         raise SessionError(
-            path, f"timestamps must increase in frame order: {files[i + 1]!r} "
-            f"(t={t[i + 1]}) does not come after {files[i]!r} (t={t[i]})",
+            path, f"times must increase in frame order: {b!r} has t={t[i + 1]:g}, not after "
+            f"t={t[i]:g} of {a!r} (line {times[a][1]})", f"line {times[b][1]}",
         )
     return t
 
 
+def _video_times(table, files, video) -> np.ndarray:
+    path = table.path
+    if len(table.rows) != len(files):
+        raise SessionError(
+            path, f"has {len(table.rows)} rows but {Path(video).name} has {len(files)} frames; "
+            "for a video, row i is the time of frame i"
+        )
+    t = np.empty(len(files))
+    lines = []
+    for i, (line, row) in enumerate(table.rows):
+        cell = row.get("file", "")
+        m = re.fullmatch(r"(?:.*#)?(\d+)", cell)
+        if m and int(m.group(1)) != i:
+            raise SessionError(path, f"file {cell!r} is on the row of frame {i}; "
+                               "for a video, row i is the time of frame i", f"line {line}")
+        t[i] = number(table, line, row, "t")
+        lines.append(line)
+    bad = np.flatnonzero(np.diff(t) <= 0)
+    if bad.size:
+        i = int(bad[0])
+        raise SessionError(path, f"times must increase: t={t[i + 1]:g} is not after "
+                           f"t={t[i]:g} (line {lines[i]})", f"line {lines[i + 1]}")
+    return t
+
+
 def decode(data: bytes, name: str) -> tuple[np.ndarray | None, str | None]:
-    """Decode image bytes to BGR uint8; return ``(image, None)`` or ``(None, reason)``."""
+    """Decode image bytes to BGR uint8; return ``(image, None)`` or ``(None, reason)``.
+
+    Grey and 16-bit images become 8-bit BGR, an alpha channel is dropped, EXIF
+    orientation is applied (all as ``cv2.imread`` does).
+    """
     if not data:
         return None, f"{name}: empty file"
-    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+    try:
+        img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+    except cv2.error as e:
+        return None, f"{name}: cannot be decoded as an image ({e.err})"
     if img is None:
         return None, f"{name}: cannot be decoded as an image"
     return img, None
 
 
+def read_image_file(path: Path, index: int = 0, t: float = float("nan")) -> Frame:
+    """Read and decode one image file into a `Frame` (``error`` set when it fails)."""
+    path = Path(path)
+    name = path.name
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        return Frame(index, name, t, error=f"{name}: cannot be read ({e.strerror})")
+    img, err = decode(data, name)
+    enc = data if (img is not None and data[:3] == _JPEG_MAGIC) else None
+    return Frame(index, name, t, img, enc, err)
+
+
 def iter_image_files(frames_dir: Path, files: list[str], times: np.ndarray,
                      start: int = 0, stop: int | None = None, step: int = 1) -> Iterator[Frame]:
     """Yield decoded frames of an image folder, one at a time."""
-    for i in range(start, len(files) if stop is None else min(stop, len(files)), step):
-        name = files[i]
-        try:
-            data = (frames_dir / name).read_bytes()
-        except OSError as e:
-            yield Frame(i, name, float(times[i]), error=f"{name}: {e.strerror}")
-            continue
-        img, err = decode(data, name)
-        enc = data if (img is not None and name.lower().endswith(JPEG_SUFFIXES)) else None
-        yield Frame(i, name, float(times[i]), img, enc, err)
+    stop = len(files) if stop is None else min(stop, len(files))
+    for i in range(start, stop, step):
+        yield read_image_file(Path(frames_dir) / files[i], i, float(times[i]))
 
 
 def probe_video(path: Path) -> tuple[int, float, tuple[int, int]]:
-    """Frame count, fps and ``(width, height)`` of a video file."""
+    """Frame count, fps (0 when unknown) and ``(width, height)`` of a video file.
+
+    The count is the container's; when the container does not say, the frames
+    are counted by reading through the file.
+    """
+    path = Path(path)
     if not path.is_file():
         raise SessionError(path, "video file named in [frames] does not exist")
     cap = cv2.VideoCapture(str(path))
     try:
         if not cap.isOpened():
-            raise SessionError(path, "cannot be opened as a video")
+            raise SessionError(path, "cannot be opened as a video (unknown container or codec)")
         n = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
         fps = float(cap.get(cv2.CAP_PROP_FPS))
         size = (int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT)))
+        if n <= 0:
+            n = 0
+            while cap.grab():
+                n += 1
     finally:
         cap.release()
     if n <= 0:
         raise SessionError(path, "video has no frames")
+    if not np.isfinite(fps) or fps <= 0:
+        fps = 0.0
     return n, fps, size
 
 
 def iter_video(path: Path, times: np.ndarray, start: int = 0, stop: int | None = None,
                step: int = 1) -> Iterator[Frame]:
-    """Yield decoded frames of a video file, one at a time."""
+    """Yield decoded frames of a video file, one at a time.
+
+    Frames before `start` and between steps are grabbed without being
+    returned (seeking is not frame-exact in every codec). A frame the decoder
+    cannot deliver is yielded with ``error`` set.
+    """
+    path = Path(path)
+    stop = len(times) if stop is None else min(stop, len(times))
     cap = cv2.VideoCapture(str(path))
     try:
-        stop = len(times) if stop is None else min(stop, len(times))
-        if start:
-            cap.set(cv2.CAP_PROP_POS_FRAMES, start)
-        for i in range(start, stop):
-            ok, img = cap.read()
-            if (i - start) % step:
+        if not cap.isOpened():
+            for i in range(start, stop, step):
+                name = video_frame_name(path.name, i)
+                yield Frame(i, name, float(times[i]), error=f"{name}: video cannot be opened")
+            return
+        ended = False
+        for i in range(stop):
+            want = i >= start and (i - start) % step == 0
+            name = video_frame_name(path.name, i)
+            if not ended and not cap.grab():
+                ended = True
+            if not want:
                 continue
-            name = f"{path.name}#{i}"
-            if not ok:
+            if ended:
+                yield Frame(i, name, float(times[i]),
+                            error=f"{name}: cannot be decoded (the video ends early)")
+                continue
+            ok, img = cap.retrieve()
+            if not ok or img is None:
                 yield Frame(i, name, float(times[i]), error=f"{name}: cannot be decoded")
                 continue
             yield Frame(i, name, float(times[i]), img)

@@ -40,9 +40,13 @@ class MarkerSpec:
         return np.asarray(self.hsv_ranges, dtype=np.uint8).reshape(-1, 2, 3)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class TargetSpec:
-    """A calibration target (``[calibration.intrinsics]`` or ``[calibration.plane]``)."""
+    """A calibration target (``[calibration.intrinsics]`` or ``[calibration.plane]``).
+
+    ``board_to_world`` is the ``(2, 3)`` affine map from board millimetres to
+    world millimetres (plane target only; identity when the manifest has none).
+    """
 
     kind: str
     squares: tuple[int, int]
@@ -57,6 +61,20 @@ class TargetSpec:
     def inner_corners(self) -> tuple[int, int]:
         """Inner corners along x and y: ``squares - 1``."""
         return (self.squares[0] - 1, self.squares[1] - 1)
+
+    def __eq__(self, other):
+        if not isinstance(other, TargetSpec):
+            return NotImplemented
+        a, b = self.board_to_world, other.board_to_world
+        same_b2w = (a is None and b is None) or (
+            a is not None and b is not None and np.array_equal(a, b))
+        return same_b2w and all(
+            getattr(self, k) == getattr(other, k)
+            for k in ("kind", "squares", "square_mm", "marker_mm", "dictionary",
+                      "marker_plane_offset_mm", "corner0_near_px")
+        )
+
+    __hash__ = None
 
 
 @dataclass(frozen=True)
@@ -132,10 +150,12 @@ def _hsv_ranges(path, v, where):
         triples = []
         for j, trip in enumerate(rng):
             if not (isinstance(trip, list) and len(trip) == 3 and all(
-                isinstance(x, int) and not isinstance(x, bool) for x in trip
+                isinstance(x, (int, float)) and not isinstance(x, bool) and float(x).is_integer()
+                for x in trip
             )):
-                raise SessionError(path, msg + f", got {trip!r}", f"{where}.hsv_ranges[{i}][{j}]")
-            h, s, val = trip
+                raise SessionError(path, msg + f" of whole numbers, got {trip!r}",
+                                   f"{where}.hsv_ranges[{i}][{j}]")
+            h, s, val = (int(x) for x in trip)
             if not (0 <= h <= 179 and 0 <= s <= 255 and 0 <= val <= 255):
                 raise SessionError(
                     path, f"HSV {trip} out of range (H 0-179, S and V 0-255)",
@@ -202,8 +222,12 @@ def _target(path, d, where, *, plane: bool) -> TargetSpec:
                 raise SessionError(
                     path, f"'board_to_world' must be a 2x3 matrix of numbers, got {m!r}", where
                 )
-            if abs(np.linalg.det(b2w[:, :2])) < 1e-9:
-                raise SessionError(path, "'board_to_world' is singular", where)
+            A = b2w[:, :2]
+            if not np.allclose(A.T @ A, np.eye(2), atol=1e-3):
+                raise SessionError(
+                    path, "'board_to_world' must map mm to mm: its left 2x2 part must be a "
+                    f"rotation or a reflection, got {A.tolist()}", where,
+                )
         else:
             b2w = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
         offset = _num(path, d, "marker_plane_offset_mm", where, default=0.0, required=False)
@@ -231,16 +255,15 @@ def load_manifest(path) -> Manifest:
     if not path.is_file():
         raise SessionError(path, "no session.toml here: is this a session folder?")
     try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+        raw = tomllib.loads(path.read_text(encoding="utf-8-sig"))
     except tomllib.TOMLDecodeError as e:
         raise SessionError(path, f"not valid TOML: {e}") from None
     except UnicodeDecodeError:
         raise SessionError(path, "not UTF-8 text") from None
 
-    fmt = raw.get("format")
-    if fmt is None:
-        raise SessionError(path, "missing required field 'format' (this reader knows format = 1)")
-    if fmt != FORMAT_VERSION:
+    # A manifest without 'format' is read as format 1 (the only one so far).
+    fmt = raw.get("format", FORMAT_VERSION)
+    if isinstance(fmt, bool) or fmt != FORMAT_VERSION:
         raise SessionError(path, f"format {fmt!r} is not supported (this reader knows format = 1)",
                            "format")
 
@@ -278,23 +301,24 @@ def load_manifest(path) -> Manifest:
         where = f"markers[{i}]"
         if not isinstance(m, dict):
             raise SessionError(path, "must be a table", where)
-        name = m.get("name")
-        if not isinstance(name, str) or not _NAME_RE.match(name):
-            raise SessionError(path, f"'name' must match [a-z0-9_]+, got {name!r}", where)
         role = m.get("role")
         if role not in ROLES:
             raise SessionError(path, f"'role' must be one of {', '.join(ROLES)}, got {role!r}",
                                where)
+        name = m.get("name", role)  # a marker without a name is named after its role
+        if not isinstance(name, str) or not _NAME_RE.match(name):
+            raise SessionError(path, f"'name' must match [a-z0-9_]+, got {name!r}", where)
         diameter = _num(path, m, "diameter_mm", where, positive=True)
         if "hsv_ranges" not in m:
             raise SessionError(path, "missing required field 'hsv_ranges'", where)
         markers.append(MarkerSpec(name, role, diameter, _hsv_ranges(path, m["hsv_ranges"], where)))
-    for role in ROLES:
-        n = sum(m.role == role for m in markers)
-        if n != 1:
-            raise SessionError(
-                path, f"exactly one marker must have role '{role}', found {n}", "[[markers]]"
-            )
+    counts = {role: sum(m.role == role for m in markers) for role in ROLES}
+    wrong = [f"{n or 'none'} with role '{role}'" for role, n in counts.items() if n != 1]
+    if wrong:
+        raise SessionError(
+            path, f"needs exactly one marker per role ({', '.join(ROLES)}); found "
+            + ", ".join(wrong), "[[markers]]",
+        )
     names = [m.name for m in markers]
     if len(set(names)) != len(names):
         raise SessionError(path, f"marker names must be unique, got {names}", "[[markers]]")
@@ -319,10 +343,13 @@ def load_manifest(path) -> Manifest:
     if "plane" in calib:
         plane = _target(path, calib["plane"], "[calibration.plane]", plane=True)
 
+    for key in ("name", "description"):
+        if key in sess and not isinstance(sess[key], str):
+            raise SessionError(path, f"'{key}' must be text, got {sess[key]!r}", "[session]")
     return Manifest(
         path=path,
-        name=str(sess.get("name", path.parent.name)),
-        description=str(sess.get("description", "")),
+        name=sess.get("name") or path.parent.name,
+        description=sess.get("description", ""),
         camera_model=model,
         fps=fps,
         link_lengths_mm=links,

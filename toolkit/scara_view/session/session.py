@@ -11,7 +11,6 @@ from collections.abc import Iterator
 from functools import cached_property
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from ..geometry.camera import CameraModel
@@ -26,18 +25,22 @@ from .frames import (
     iter_image_files,
     iter_video,
     list_frame_files,
+    natural_key,
     probe_video,
     read_frame_times,
+    read_image_file,
+    video_frame_name,
 )
 from .manifest import Manifest, load_manifest
 
 
 def _find_one(folder: Path, stem: str) -> Path | None:
-    for suf in (".png", ".jpg", ".jpeg", ".PNG", ".JPG", ".JPEG"):
-        p = folder / f"{stem}{suf}"
-        if p.is_file():
-            return p
-    return None
+    """``folder/stem.<png|jpg|jpeg>``, suffix in any case, or None."""
+    if not folder.is_dir():
+        return None
+    hits = sorted(p for p in folder.iterdir()
+                  if p.is_file() and p.stem == stem and p.suffix.lower() in (".png", ".jpg", ".jpeg"))
+    return hits[0] if hits else None
 
 
 class Session:
@@ -68,28 +71,31 @@ class Session:
             raise SessionError(self.root, "a session is a folder, not a file")
         self.manifest: Manifest = load_manifest(self.root)
         m = self.manifest
+        vfps = 0.0
         if m.video:
             self._video = self.root / m.video
             n, vfps, self._video_size = probe_video(self._video)
-            self.files = [f"{self._video.name}#{i}" for i in range(n)]
+            self.files = [video_frame_name(self._video.name, i) for i in range(n)]
         else:
             self._video = None
             self._video_size = None
             self.files = list_frame_files(self.root / "frames")
+        self._index = {f: i for i, f in enumerate(self.files)}
         csv_path = self.root / "frames.csv"
         if csv_path.is_file():
-            self.times = read_frame_times(csv_path, self.files)
+            self.times = read_frame_times(csv_path, self.files,
+                                          video=self._video.name if self._video else None)
             self.time_source = "frames.csv"
         else:
-            fps = m.fps
-            if fps is None and self._video is not None and vfps > 0:
-                fps = vfps
+            fps, what = m.fps, "[camera] fps"
+            if fps is None and vfps > 0:
+                fps, what = vfps, "the video's fps"
             if fps is None:
                 raise SessionError(
                     m.path, "no frames.csv and no [camera] fps: frame times are unknown", "[camera]"
                 )
             self.times = np.arange(len(self.files)) / fps
-            self.time_source = f"fps = {fps:g}"
+            self.time_source = f"{what} = {fps:g}"
 
     def __len__(self) -> int:
         return len(self.files)
@@ -109,27 +115,64 @@ class Session:
     def calibration_dir(self) -> Path:
         return self.root / "calibration"
 
+    @property
+    def source(self) -> str:
+        """``"video"`` when the frames come from a video file, else ``"folder"``."""
+        return "video" if self._video is not None else "folder"
+
+    @property
+    def video_path(self) -> Path | None:
+        """The video file of a video session, else None."""
+        return self._video
+
+    @property
+    def frames_dir(self) -> Path:
+        """``frames/`` of the session (absent for a video session)."""
+        return self.root / "frames"
+
+    def index_of(self, file: str) -> int:
+        """Frame index of a frame name; `KeyError` when it is not a frame."""
+        return self._index[file]
+
+    @property
+    def duration(self) -> float:
+        """Seconds from the first frame to the last."""
+        return float(self.times[-1] - self.times[0]) if len(self.times) else 0.0
+
     # -- frames -------------------------------------------------------------
     def frames(self, start: int = 0, stop: int | None = None, step: int = 1) -> Iterator[Frame]:
         """Stream frames (decoded one at a time). Undecodable frames come with ``error`` set."""
+        if step < 1:
+            raise ValueError(f"step must be at least 1, got {step}")
         if self._video is not None:
             return iter_video(self._video, self.times, start, stop, step)
-        return iter_image_files(self.root / "frames", self.files, self.times, start, stop, step)
+        return iter_image_files(self.frames_dir, self.files, self.times, start, stop, step)
+
+    def frame(self, index: int) -> Frame:
+        """One frame by index (decoded; ``error`` set when it cannot be)."""
+        if not -len(self) <= index < len(self):
+            raise IndexError(f"frame {index} out of range: the session has {len(self)} frames")
+        index %= len(self)
+        if self._video is not None:
+            return next(iter_video(self._video, self.times, index, index + 1))
+        return read_image_file(self.frames_dir / self.files[index], index,
+                               float(self.times[index]))
 
     @cached_property
     def image_size(self) -> tuple[int, int]:
-        """``(width, height)`` of the frames, from the first frame that decodes."""
-        if self._video_size is not None:
+        """``(width, height)`` of the frames, from the first frame that decodes.
+
+        For a video, the size the container reports. Images are decoded (not
+        just their headers read) so the size is the one the pipeline sees, EXIF
+        orientation included.
+        """
+        if self._video_size is not None and min(self._video_size) > 0:
             return self._video_size
-        for name in self.files:
-            path = self.root / "frames" / name
-            size = _image_header_size(path)
-            if size is None:
-                img = cv2.imread(str(path))
-                size = None if img is None else (img.shape[1], img.shape[0])
-            if size is not None:
-                return size
-        raise SessionError(self.root / "frames", "no frame can be decoded")
+        for frame in self.frames():
+            if frame.ok:
+                return frame.image.shape[1], frame.image.shape[0]
+        raise SessionError(self.frames_dir if self._video is None else self._video,
+                           "no frame can be decoded")
 
     # -- optional parts -----------------------------------------------------
     @cached_property
@@ -149,16 +192,18 @@ class Session:
 
     @cached_property
     def annotations(self) -> dict[str, dict[str, np.ndarray]] | None:
+        """``{file: {marker: (u, v)}}`` from ``annotations.csv``, or None when absent."""
         p = self.root / "annotations.csv"
         if not p.is_file():
             return None
-        return read_annotations(p, self.manifest.marker_names, self.files)
+        return read_annotations(p, self.manifest.marker_names, self.files,
+                                video=self._video.name if self._video else None)
 
     @cached_property
     def camera(self) -> CameraModel | None:
         """Intrinsics from ``calibration/camera.yaml``, or None when absent."""
         p = self.calibration_dir / "camera.yaml"
-        return read_camera(p) if p.is_file() else None
+        return read_camera(p, default_model=self.manifest.camera_model) if p.is_file() else None
 
     @cached_property
     def plane(self) -> PlaneHomography | None:
@@ -167,15 +212,16 @@ class Session:
         return read_plane(p) if p.is_file() else None
 
     def intrinsics_photos(self) -> list[Path]:
-        from .frames import natural_key
-
+        """Photos in ``calibration/intrinsics/`` (any image suffix, any case), naturally sorted."""
         d = self.calibration_dir / "intrinsics"
         if not d.is_dir():
             return []
-        return sorted((p for p in d.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES),
+        return sorted((p for p in d.iterdir() if p.is_file() and not p.name.startswith(".")
+                       and p.suffix.lower() in IMAGE_SUFFIXES),
                       key=lambda p: natural_key(p.name))
 
     def plane_photo(self) -> Path | None:
+        """``calibration/plane.png`` / ``.jpg`` / ``.jpeg`` (any case), or None."""
         return _find_one(self.calibration_dir, "plane")
 
     def reload(self) -> None:
@@ -183,28 +229,3 @@ class Session:
         for k in ("encoders", "annotations", "camera", "plane"):
             self.__dict__.pop(k, None)
 
-
-def _image_header_size(path: Path) -> tuple[int, int] | None:
-    """Width and height from a PNG or JPEG header without decoding the pixels."""
-    try:
-        with open(path, "rb") as fh:
-            head = fh.read(64 * 1024)
-    except OSError:
-        return None
-    if head[:8] == b"\x89PNG\r\n\x1a\n" and len(head) >= 24:
-        return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
-    if head[:2] == b"\xff\xd8":
-        i = 2
-        while i + 9 < len(head):
-            if head[i] != 0xFF:
-                i += 1
-                continue
-            marker = head[i + 1]
-            if marker in (0xC0, 0xC1, 0xC2, 0xC3, 0xC5, 0xC6, 0xC7, 0xC9, 0xCA, 0xCB, 0xCD, 0xCE,
-                          0xCF):
-                h = int.from_bytes(head[i + 5:i + 7], "big")
-                w = int.from_bytes(head[i + 7:i + 9], "big")
-                return w, h
-            seg = int.from_bytes(head[i + 2:i + 4], "big")
-            i += 2 + seg
-    return None

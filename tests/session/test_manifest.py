@@ -1,0 +1,140 @@
+"""session.toml: the contract's example loads, and every kind of bad manifest gets a one-line error."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from scara_view.session import SessionError, load_manifest
+from scara_view.session.handmade import CONTRACT_MANIFEST
+
+
+def _write(tmp_path, text):
+    (tmp_path / "session.toml").write_text(text, encoding="utf-8")
+    return tmp_path
+
+
+def test_contract_example_loads(tmp_path):
+    m = load_manifest(_write(tmp_path, CONTRACT_MANIFEST))
+    assert m.name == "exp-i"
+    assert m.description == ""
+    assert m.camera_model == "fisheye"
+    assert m.fps == 2.0
+    assert m.link_lengths_mm == (350.0, 260.0)
+    assert [mk.role for mk in m.markers] == ["base", "elbow", "tip"]
+    tip = m.marker("tip")
+    assert tip.hsv_ranges == (((0, 90, 60), (10, 255, 255)), ((170, 90, 60), (179, 255, 255)))
+    assert tip.hsv_array().shape == (2, 2, 3)
+    assert m.intrinsics_target.kind == "charuco"
+    assert m.intrinsics_target.inner_corners == (6, 4)
+    assert m.plane_target.dictionary == "DICT_4X4_100"
+    np.testing.assert_array_equal(m.plane_target.board_to_world,
+                                  [[1.0, 0.0, -120.0], [0.0, -1.0, 300.0]])
+    assert m.counts_per_rev is None and m.zero_counts == (0.0, 0.0)
+    assert m.video is None
+
+
+def test_optional_parts_default(tmp_path):
+    """Only [arm] and [[markers]] are required; format defaults to 1, names to roles."""
+    text = "[arm]\nlink_lengths_mm = [1, 2]\n" + "".join(
+        f'[[markers]]\nrole = "{r}"\ndiameter_mm = 25\nhsv_ranges = [[[0, 0, 0], [179, 255, 255]]]\n'
+        for r in ("tip", "base", "elbow"))
+    m = load_manifest(_write(tmp_path, text))
+    assert m.marker_names == ("base", "elbow", "tip")  # ordered by role
+    assert m.fps is None and m.camera_model == "fisheye"
+    assert m.name == tmp_path.name
+    assert m.intrinsics_target is None and m.plane_target is None
+
+
+def test_bom_crlf_and_counts(tmp_path):
+    text = CONTRACT_MANIFEST.replace(
+        "[arm]\n", "[arm]\ncounts_per_rev = [2000, 4000]\nzero_counts = [10, -5]\n")
+    (tmp_path / "session.toml").write_bytes(b"\xef\xbb\xbf" + text.replace("\n", "\r\n").encode())
+    m = load_manifest(tmp_path)
+    assert m.counts_per_rev == (2000.0, 4000.0)
+    assert m.zero_counts == (10.0, -5.0)
+
+
+def test_whole_number_floats_are_hsv(tmp_path):
+    m = load_manifest(_write(tmp_path, CONTRACT_MANIFEST.replace("[[40, 70, 50]", "[[40.0, 70, 50]")))
+    assert m.marker("base").hsv_ranges[0][0] == (40, 70, 50)
+
+
+def test_equal_manifests_compare(tmp_path):
+    a = load_manifest(_write(tmp_path, CONTRACT_MANIFEST))
+    b = load_manifest(tmp_path)
+    assert a.plane_target == b.plane_target
+    assert a.marker("tip") == b.marker("tip")
+
+
+# (replace this, with that, expect these words in the message)
+BAD = {
+    "bad toml": ("format = 1", "format = = 1", ["not valid TOML"]),
+    "format 2": ("format = 1", "format = 2", ["format", "2", "not supported"]),
+    "format bool": ("format = 1", "format = true", ["format", "not supported"]),
+    "no arm": ("[arm]\nlink_lengths_mm = [350.0, 260.0]", "", ["[arm]"]),
+    "no link lengths": ("link_lengths_mm = [350.0, 260.0]", "", ["[arm]", "link_lengths_mm"]),
+    "bad link lengths": ("[350.0, 260.0]", "[350.0, -1]", ["link_lengths_mm", "positive"]),
+    "one link": ("[350.0, 260.0]", "[350.0]", ["link_lengths_mm", "two"]),
+    "missing role": ('role = "tip"', 'role = "base"',
+                     ["[[markers]]", "exactly one marker per role", "none with role 'tip'",
+                      "2 with role 'base'"]),
+    "unknown role": ('role = "tip"', 'role = "wrist"', ["markers[2]", "role", "wrist"]),
+    "bad name": ('name = "tip"', 'name = "Tip marker"', ["markers[2]", "name", "[a-z0-9_]+"]),
+    "duplicate name": ('name = "tip"', 'name = "elbow"', ["unique"]),
+    "no diameter": ("diameter_mm = 25.0\nhsv_ranges = [[[0,", "hsv_ranges = [[[0,",
+                    ["markers[2]", "diameter_mm"]),
+    "hue out of range": ("[179, 255, 255]", "[180, 255, 255]",
+                         ["markers[2].hsv_ranges[1][1]", "out of range", "H 0-179"]),
+    "sat out of range": ("[85, 255, 255]]]   # OpenCV", "[85, 256, 255]]]   # OpenCV",
+                         ["markers[0].hsv_ranges[0][1]", "out of range"]),
+    "hsv low above high": ("[[170, 90, 60], [179, 255, 255]]", "[[170, 90, 60], [10, 255, 255]]",
+                           ["markers[2].hsv_ranges[1]", "exceeds", "split"]),
+    "hsv fraction": ("[[0, 90, 60], [10, 255, 255]]", "[[0, 90.5, 60], [10, 255, 255]]",
+                     ["markers[2].hsv_ranges[0][0]", "whole numbers"]),
+    "hsv empty": ("[[[0, 90, 60], [10, 255, 255]], [[170, 90, 60], [179, 255, 255]]]", "[]",
+                  ["markers[2]", "hsv_ranges"]),
+    "camera model": ('model = "fisheye"', 'model = "omni"', ["[camera]", "model", "omni"]),
+    "fps zero": ("fps = 2.0", "fps = 0", ["[camera]", "fps", "positive"]),
+    "fps text": ("fps = 2.0", 'fps = "fast"', ["[camera]", "fps", "number"]),
+    "unknown dictionary": ('"DICT_5X5_100"', '"DICT_5X5_99"',
+                           ["[calibration.intrinsics].dictionary", "DICT_5X5_99", "known"]),
+    "marker larger than square": ("marker_mm = 30.0", "marker_mm = 45.0",
+                                  ["[calibration.intrinsics]", "marker_mm", "smaller"]),
+    "target kind": ('kind = "charuco"               # charuco | chessboard (',
+                    'kind = "circles"               # (', ["[calibration.intrinsics]", "kind"]),
+    "squares": ("squares = [7, 5]", "squares = [7, 1]", ["[calibration.intrinsics]", "squares"]),
+    "board_to_world shape": ("[[1.0, 0.0, -120.0], [0.0, -1.0, 300.0]]", "[[1.0, 0.0], [0.0, 1.0]]",
+                             ["[calibration.plane]", "board_to_world", "2x3"]),
+    "board_to_world scale": ("[[1.0, 0.0, -120.0], [0.0, -1.0, 300.0]]",
+                             "[[25.4, 0.0, -120.0], [0.0, -25.4, 300.0]]",
+                             ["[calibration.plane]", "board_to_world", "rotation"]),
+    "empty video": ("[arm]", '[frames]\nvideo = ""\n[arm]', ["[frames]", "video"]),
+    "description": ('description = ""', "description = 3", ["[session]", "description"]),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD), ids=list(BAD))
+def test_bad_manifest_names_file_and_field(tmp_path, case):
+    old, new, words = BAD[case]
+    assert old in CONTRACT_MANIFEST, "the test's replacement must apply"
+    _write(tmp_path, CONTRACT_MANIFEST.replace(old, new, 1))
+    with pytest.raises(SessionError) as info:
+        load_manifest(tmp_path)
+    msg = str(info.value)
+    assert "\n" not in msg
+    assert "session.toml" in msg
+    for w in words:
+        assert w in msg, f"{w!r} not in {msg!r}"
+
+
+def test_not_a_session(tmp_path):
+    with pytest.raises(SessionError, match="no session.toml"):
+        load_manifest(tmp_path)
+
+
+def test_no_markers(tmp_path):
+    text = CONTRACT_MANIFEST[: CONTRACT_MANIFEST.index("[[markers]]")]
+    _write(tmp_path, text)
+    with pytest.raises(SessionError, match=r"missing \[\[markers\]\]"):
+        load_manifest(tmp_path)
