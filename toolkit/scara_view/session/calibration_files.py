@@ -26,8 +26,9 @@ def _open_read(path: Path) -> cv2.FileStorage:
         raise SessionError(path, "empty file")
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_FORMAT_YAML)
-    except cv2.error as e:
-        raise SessionError(path, f"not OpenCV FileStorage YAML ({e.err})") from None
+    except (cv2.error, SystemError) as e:  # the binding raises SystemError on some parse errors
+        detail = getattr(e, "err", None) or "parse error"
+        raise SessionError(path, f"not OpenCV FileStorage YAML ({detail})") from None
     if not fs.isOpened():
         raise SessionError(path, "cannot be read as OpenCV FileStorage YAML")
     return fs

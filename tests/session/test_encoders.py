@@ -1,0 +1,116 @@
+"""encoders.csv: radians or counts, interpolation to frame times, never extrapolated."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from scara_view.session import EncoderTrack, SessionError, read_encoders
+
+
+def _write(tmp_path, text):
+    p = tmp_path / "encoders.csv"
+    p.write_text(text, encoding="utf-8")
+    return p
+
+
+def test_exact_at_samples_linear_between_nan_outside(tmp_path):
+    track = read_encoders(_write(tmp_path, "t,joint1,joint2\n1.0,0.1,-0.2\n2.0,0.3,0.2\n4.0,-0.5,0.6\n"))
+    assert track.source == "radians" and track.span == (1.0, 4.0) and len(track) == 3
+    np.testing.assert_array_equal(track.at([1.0, 2.0, 4.0]), [[0.1, -0.2], [0.3, 0.2], [-0.5, 0.6]])
+    np.testing.assert_allclose(track.at(1.5), [0.2, 0.0], atol=1e-15)
+    np.testing.assert_allclose(track.at(3.0), [-0.1, 0.4], atol=1e-15)
+    out = track.at([0.999, 4.001, np.nan])
+    assert np.isnan(out).all()
+    np.testing.assert_array_equal(track.covers([0.999, 1.0, 4.0, 4.001]), [False, True, True, False])
+    assert track.at(np.zeros((2, 3))).shape == (2, 3, 2)
+
+
+def test_interpolation_wraps_the_short_way(tmp_path):
+    a = np.pi - 0.1
+    track = read_encoders(_write(tmp_path, f"t,joint1,joint2\n0,{a!r},{-a!r}\n1,{-a!r},{a!r}\n"))
+    mid = track.at(0.5)
+    # +179.4 deg -> -179.4 deg passes through 180 deg, not through 0
+    assert abs(abs(mid[0]) - np.pi) < 1e-12 and abs(abs(mid[1]) - np.pi) < 1e-12
+    q = track.at(0.25)
+    np.testing.assert_allclose(q, [np.pi - 0.05, -(np.pi - 0.05)], atol=1e-12)
+    assert np.all((track.at(np.linspace(0, 1, 101)) > -np.pi) & (track.at(np.linspace(0, 1, 101))
+                                                                 <= np.pi))
+
+
+def test_counts_with_zero(tmp_path):
+    p = _write(tmp_path, "t,joint1_counts,joint2_counts\n0,500,1000\n1,1000,0\n2,1500,-1000\n")
+    track = read_encoders(p, counts_per_rev=(2000, 4000), zero_counts=(500, 1000))
+    assert track.source == "counts"
+    # joint2 at t=2 is 2 pi (-1000 - 1000) / 4000 = -pi, which wraps to +pi
+    np.testing.assert_allclose(track.at([0, 1, 2]), [[0, 0], [np.pi / 2, -np.pi / 2],
+                                                      [np.pi, np.pi]])
+    np.testing.assert_allclose(track.at(0.5), [np.pi / 4, -np.pi / 4])
+
+
+def test_counts_need_counts_per_rev(tmp_path):
+    with pytest.raises(SessionError, match="counts_per_rev"):
+        read_encoders(_write(tmp_path, "t,joint1_counts,joint2_counts\n0,1,2\n"))
+
+
+def test_session_uses_manifest_counts(make_session):
+    from scara_view.session import Session
+
+    extra_arm = "counts_per_rev = [2000, 2000]\nzero_counts = [1000, 0]\n"
+    root = make_session(n=3, encoders_csv="t,joint1_counts,joint2_counts,temp\n0,1000,0,20\n"
+                        "0.5,1500,500,21\n")
+    toml = (root / "session.toml").read_text().replace("[arm]\n", "[arm]\n" + extra_arm)
+    (root / "session.toml").write_text(toml)
+    angles = Session(root).encoder_angles()  # frames at 0, 0.5, 1.0 s
+    np.testing.assert_allclose(angles[:2], [[0, 0], [np.pi / 2, np.pi / 2]])
+    assert np.isnan(angles[2]).all()  # 1.0 s is after the last sample: not extrapolated
+
+
+def test_bom_crlf_spaces_extra_columns(tmp_path):
+    p = tmp_path / "encoders.csv"
+    p.write_bytes(b"\xef\xbb\xbf joint2 ,t, joint1 ,note\r\n0.5, 0 ,0.25,a\r\n\r\n1.5,1,0.75,b\r\n")
+    np.testing.assert_allclose(read_encoders(p).at(0.5), [0.5, 1.0])
+
+
+def test_radians_preferred_over_counts(tmp_path):
+    p = _write(tmp_path, "t,joint1,joint2,joint1_counts,joint2_counts\n0,0.1,0.2,5,6\n")
+    assert read_encoders(p).source == "radians"
+
+
+def test_single_sample_covers_only_its_time(tmp_path):
+    track = read_encoders(_write(tmp_path, "t,joint1,joint2\n2,0.1,0.2\n"))
+    np.testing.assert_array_equal(track.at(2.0), [0.1, 0.2])
+    assert np.isnan(track.at([1.9, 2.1])).all()
+
+
+def test_angles_outside_range_are_wrapped(tmp_path):
+    track = read_encoders(_write(tmp_path, "t,joint1,joint2\n0,7.0,-4.0\n"))
+    np.testing.assert_allclose(track.joints, [[7.0 - 2 * np.pi, -4.0 + 2 * np.pi]])
+
+
+BAD = {
+    "columns": ("time,a,b\n0,1,2\n", ["needs columns t,joint1,joint2"]),
+    "no samples": ("t,joint1,joint2\n", ["no samples"]),
+    "not a number": ("t,joint1,joint2\n0,0,0\n1,x,0\n", ["line 3", "'joint1'", "'x'"]),
+    "inf": ("t,joint1,joint2\n0,0,0\n1,0,inf\n", ["line 3", "'joint2'", "not finite"]),
+    "non-increasing": ("t,joint1,joint2\n0,0,0\n1,0,0\n1,0,0\n", ["line 4", "strictly increase",
+                                                                  "line 3"]),
+    "decreasing": ("t,joint1,joint2\n0,0,0\n\n-1,0,0\n", ["line 4", "increase"]),
+    "missing cell": ("t,joint1,joint2\n0,0\n", ["line 2", "'joint2' is empty"]),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD), ids=list(BAD))
+def test_bad_encoders(tmp_path, case):
+    text, words = BAD[case]
+    with pytest.raises(SessionError) as info:
+        read_encoders(_write(tmp_path, text))
+    msg = str(info.value)
+    assert "encoders.csv" in msg and "\n" not in msg
+    for w in words:
+        assert w in msg, f"{w!r} not in {msg!r}"
+
+
+def test_track_from_arrays():
+    track = EncoderTrack(np.array([0.0, 1.0]), np.array([[0.0, 0.0], [1.0, 2.0]]))
+    np.testing.assert_allclose(track.at(0.5), [0.5, 1.0])
