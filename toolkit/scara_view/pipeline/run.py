@@ -77,7 +77,7 @@ class Pipeline:
         det_cls = plugins.load("detector", spec.detector)
         det_opts = dict(spec.detector_options)
         if getattr(det_cls, "uses_annotations", False):
-            det_opts.setdefault("annotations", annotations or {})
+            det_opts.setdefault("annotations", annotations)
         self.detector = det_cls(manifest.markers, self.image_size, camera, **det_opts)
         trk_cls = plugins.load("tracker", spec.tracker)
         self.tracked = [self.roles["elbow"], self.roles["tip"]]
