@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-from tracker_synth import observations, run, sweep
 
 from scara_view.detectors.base import FRAME_UNREADABLE, OUTSIDE_VIEW, MarkerObservation
 from scara_view.trackers import (
@@ -15,6 +14,7 @@ from scara_view.trackers import (
     CoastTracker,
     KalmanTracker,
 )
+from trackers.tracker_synth import observations, run, sweep
 
 FILTERED = [
     pytest.param(lambda **kw: KalmanTracker(["tip", "elbow"], **kw), id="kalman-cv"),

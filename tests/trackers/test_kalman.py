@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
-from tracker_synth import observations, run, sweep, to_px
 
 from scara_view.detectors.base import MarkerObservation
 from scara_view.geometry.kinematics import forward_kinematics
 from scara_view.trackers import JUMP_TOO_LARGE, MEASURED, PREDICTED, CoastTracker, KalmanTracker
+from trackers.tracker_synth import observations, run, sweep, to_px
 
 SIGMA = 0.5   # measurement noise of the synthetic detector, px
 
@@ -135,6 +135,20 @@ def test_cv_coasting_through_three_missed_frames_stays_near_the_truth():
     assert covs[0] < covs[1] < covs[2]
 
 
+def test_cv_velocity_does_not_over_react_to_noise():
+    # A straight line at 50 px/frame, one missed frame: the prediction rests on the
+    # velocity estimate. (The discrete white-noise Q, with its velocity gain near 2/dt,
+    # misses by ~7 px here; the continuous one by ~2 px.)
+    t = np.arange(40.0)
+    truth = np.c_[100.0 + 50.0 * t, 300.0 + 10.0 * t]
+    errs = []
+    for seed in range(10):
+        _, obs = observations(truth, SIGMA, np.random.default_rng(seed), missing=(30,))
+        _, posts = run(KalmanTracker(["tip"]), t, obs)
+        errs.append(np.linalg.norm(posts[30]["tip"].uv - truth[30]))
+    assert np.mean(errs) < 6 * SIGMA
+
+
 # -- cv: gate -----------------------------------------------------------------------------
 
 def _settled_at(uv, n=20):
@@ -203,8 +217,9 @@ def test_cv_noise_overrides_reach_the_filter():
     tr.predict(2.0)
     kf = tr.filter_of("tip").kf
     assert np.allclose(kf.R, 2.0 * np.eye(2))
-    assert kf.Q[0, 0] == pytest.approx(50.0 * 2.0 ** 4 / 4)
-    assert kf.Q[2, 2] == pytest.approx(50.0 * 2.0 ** 2)
+    assert kf.Q[0, 0] == pytest.approx(50.0 * 2.0 ** 3 / 3)      # continuous white noise
+    assert kf.Q[0, 2] == pytest.approx(50.0 * 2.0 ** 2 / 2)
+    assert kf.Q[2, 2] == pytest.approx(50.0 * 2.0)
 
 
 @pytest.mark.parametrize("bad", [dict(preset="kf"), dict(q=-1.0), dict(r=0.0),

@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
-from tracker_synth import observations, run, sweep
 
 from scara_view.detectors.base import MarkerObservation
 from scara_view.trackers import LOST, MEASURED, PREDICTED, NoTracker
+from trackers.tracker_synth import observations, run, sweep
 
 
 def test_passes_observations_through_and_hints_at_the_last_position():

@@ -32,29 +32,49 @@ Its ``S`` is about 0.26 px^2 (a half-pixel sigma), so any gate would reject
 every real move: the preset's gate defaults to None.
 
 ``cv`` (the project's default): constant velocity over the real time between
-frames ``dt = t_k - t_{k-1}`` (seconds; irregular allowed), white-noise
-acceleration of variance ``q`` (px^2/s^4), in filterpy's block form
-(``Q_discrete_white_noise(dim=2, dt, q, block_size=2, order_by_dim=False)``)::
+frames ``dt = t_k - t_{k-1}`` (seconds; irregular allowed), driven by
+continuous white-noise acceleration of spectral density ``q`` (px^2/s^3),
+filterpy's ``Q_continuous_white_noise(dim=2, dt, q, block_size=2,
+order_by_dim=False)``::
 
-    F = [[1, 0, dt, 0 ],       Q = q [[dt^4/4, 0,      dt^3/2, 0     ],
-         [0, 1, 0,  dt],              [0,      dt^4/4, 0,      dt^3/2],
-         [0, 0, 1,  0 ],              [dt^3/2, 0,      dt^2,   0     ],
-         [0, 0, 0,  1 ]]              [0,      dt^3/2, 0,      dt^2  ]]
+    F = [[1, 0, dt, 0 ],       Q = q [[dt^3/3, 0,      dt^2/2, 0     ],
+         [0, 1, 0,  dt],              [0,      dt^3/3, 0,      dt^2/2],
+         [0, 0, 1,  0 ],              [dt^2/2, 0,      dt,     0     ],
+         [0, 0, 0,  1 ]]              [0,      dt^2/2, 0,      dt    ]]
 
     R = r I2,  x0 = [z0, 0, 0],  P0 = diag(r, r, v0^2, v0^2)
+
+From rest, the prior's position sigma is about ``sqrt(q dt^3 / 3)`` plus
+what the velocity's own uncertainty adds: with the default ``q = 3e4`` about
+140 px for ``dt = 1 s`` and 50 px for ``dt = 0.5 s``; it grows as
+``dt^1.5``. For a rig whose frames are much closer in time but still jump
+hundreds of pixels, raise ``q`` (keep ``q dt^3`` about 3e4 px^2).
+
+Why the continuous form and not the discrete (piecewise-constant)
+``Q_discrete_white_noise``: the discrete ``Q`` is rank one per axis (position
+and velocity noise fully correlated), and with the wide prior chosen below
+its steady-state velocity gain tends to ``2/dt``: the velocity over-reacts to
+every measurement's noise. Measured on a straight line at 50 px/frame with
+0.5 px noise, coasting one missed frame was off by 7.1 px with the discrete
+form and 1.8 px with the continuous one, for any ``q`` in 1e3..1e5.
 
 Trade-off chosen for ``cv``: the measurement is what is accurate (sub-pixel
 centres), and the joint angles need well under a degree, so the posterior of
 a measured marker must not trail it. The arm may also move 15 degrees
-between frames seconds apart, from rest or reversing, which a
+(200-300 px) between frames seconds apart, from rest or reversing, which a
 constant-velocity prior cannot foresee; the gate and the detector's search
 window must still admit such a move. Both ask for a prior that is wide
-compared with the measurement, ``P- >> R``: the gain is close to 1, the
-posterior sits on the measurement (no lag, no bias from a wrong motion
-model), and the filter's work is done *between* measurements -- the gate,
-the search window (``TrackState.cov`` = ``P-[:2, :2]``), and coasting on
-the estimated velocity through short misses. What is given up is smoothing:
-a still marker's estimate is only slightly smoother than its measurements.
+compared with the measurement, ``P- >> R`` (``R`` = 0.25 px^2, ``P-`` ~ 1e4
+px^2): the gain is close to 1, the posterior sits on the measurement (no
+lag, no bias from a wrong motion model), and the filter's work is done
+*between* measurements -- the gate, the search window (``TrackState.cov`` =
+``P-[:2, :2]``), and coasting on the estimated velocity through short
+misses. What is given up is smoothing: a still marker's estimate is barely
+smoother than its measurements (the measured RMS ratio is 1.00). Getting
+real smoothing back needs a second, quiet motion mode: a two-mode IMM
+(quiet ``q`` 0.1-10 and this one) was tried and smoothed a still marker to
+0.75-0.87 of the noise, but on slow curved sweeps (2-5 deg/frame) it was
+1.15-1.4 times worse than the raw measurement, so it was not adopted.
 """
 
 from __future__ import annotations
@@ -62,7 +82,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import numpy as np
-from filterpy.common import Q_discrete_white_noise
+from filterpy.common import Q_continuous_white_noise
 from filterpy.kalman import KalmanFilter
 
 from .filtered import FilteredTracker, MarkerFilter
@@ -75,7 +95,7 @@ H_UV = np.array([[1.0, 0.0, 0.0, 0.0],
 # Defaults of the presets: process noise q, measurement noise r, gate (sigmas).
 PAPER_Q = 0.1
 PAPER_R = 0.1
-CV_Q = 4.0e4        # acceleration sigma 200 px/s^2
+CV_Q = 3.0e4        # white-noise acceleration spectral density, px^2/s^3
 CV_R = 0.25         # measurement sigma 0.5 px
 CV_V0 = 300.0       # sigma of the unknown initial velocity, px/s
 CV_GATE = 6.0
@@ -113,8 +133,12 @@ def cv_transition(dt: float) -> np.ndarray:
 
 
 def cv_process_noise(dt: float, q: float) -> np.ndarray:
-    """White-noise acceleration ``Q`` of variance `q` over `dt` (state ``[u, v, du, dv]``)."""
-    return Q_discrete_white_noise(dim=2, dt=dt, var=q, block_size=2, order_by_dim=False)
+    """Continuous white-noise acceleration ``Q`` of spectral density `q` over `dt`.
+
+    State order ``[u, v, du, dv]``; per axis ``q [[dt^3/3, dt^2/2], [dt^2/2, dt]]``.
+    """
+    return Q_continuous_white_noise(dim=2, dt=dt, spectral_density=q, block_size=2,
+                                    order_by_dim=False)
 
 
 def cv_filter(uv, q: float = CV_Q, r: float = CV_R, v0: float = CV_V0) -> KalmanFilter:
@@ -125,7 +149,7 @@ def cv_filter(uv, q: float = CV_Q, r: float = CV_R, v0: float = CV_V0) -> Kalman
     uv : (2,) array_like
         First measurement, pixels.
     q : float
-        Acceleration variance, px^2/s^4.
+        Spectral density of the white-noise acceleration, px^2/s^3.
     r : float
         Measurement variance, px^2.
     v0 : float
@@ -210,8 +234,9 @@ class KalmanTracker(FilteredTracker):
         Mahalanobis gate in sigmas; None disables it. Default: 6 for ``cv``,
         None for ``paper``.
     q : float, optional
-        Process noise: ``cv`` the acceleration variance in px^2/s^4
-        (default 4e4); ``paper`` the diagonal of ``Q`` (default 0.1).
+        Process noise: ``cv`` the spectral density of the white-noise
+        acceleration in px^2/s^3 (default 3e4); ``paper`` the diagonal of
+        ``Q`` (default 0.1).
     r : float, optional
         Measurement variance, px^2 (``cv`` 0.25, ``paper`` 0.1).
     v0 : float, optional
