@@ -147,5 +147,5 @@ class Detector(ABC):
             One entry for each requested marker.
         """
 
-    def reset(self) -> None:
+    def reset(self) -> None:  # noqa: B027 (optional hook, not abstract)
         """Forget any state kept between frames."""

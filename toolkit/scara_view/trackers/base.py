@@ -98,5 +98,5 @@ class Tracker(ABC):
     def update(self, observations: Mapping[str, MarkerObservation]) -> dict[str, TrackState]:
         """Posterior after this frame's observations (call after `predict`)."""
 
-    def reset(self) -> None:
+    def reset(self) -> None:  # noqa: B027 (optional hook, not abstract)
         """Forget every track."""
