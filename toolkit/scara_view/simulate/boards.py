@@ -208,8 +208,8 @@ def render_board_photo(camera: CameraModel, R, t, target: TargetSpec, rng: np.ra
         size = (x1 - x0, y1 - y0)
         board[y0:y1, x0:x1] = cv2.resize(refl * a, size, interpolation=cv2.INTER_AREA)
         alpha[y0:y1, x0:x1] = cv2.resize(a, size, interpolation=cv2.INTER_AREA)
-    # Lambert: the board is brighter the more it faces the light (behind the camera).
-    cos = np.clip(0.2 + 0.8 * float(R[2, 2]), 0.3, 1.0)
+    # The board is a little brighter the more squarely it faces the camera (and the light).
+    cos = 0.75 + 0.25 * abs(float(R[2, 2]))
 
     u = np.linspace(-0.5, 0.5, w, dtype=np.float32)[None, :]
     v = np.linspace(-0.5, 0.5, h, dtype=np.float32)[:, None]

@@ -109,7 +109,7 @@ class Rig:
     look_at_mm: tuple[float, float, float] = (0.0, 230.0, 0.0)
     roll_deg: float = 0.7
     table_z_mm: float = -75.0
-    link_axis_z_mm: float = -33.0
+    link_axis_z_mm: float = -26.0
     link_radius_mm: float = 13.0
 
     @property

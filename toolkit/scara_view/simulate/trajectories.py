@@ -1,0 +1,132 @@
+"""The paper's experiments as joint trajectories, frame times and encoder samples.
+
+Experiments (paper Sec. V; angles in degrees):
+
+* ``i``: joint 1 ``0 -> +90 -> -90 -> 0``, joint 2 at 0;
+* ``ii``: joint 2 ``0 -> +90 -> -90 -> 0``, joint 1 at 0;
+* ``iii``: as ``ii`` with joint 1 at -45;
+* ``wander``: both joints random-walk with jumps of up to 15 degrees between
+  frames (seeded), joint 1 within +-100, joint 2 within +-150.
+
+Frames are seconds apart. The arm moves continuously: `Motion` is a
+shape-preserving cubic (PCHIP) through the frame poses at the frame times, so
+the pose at a frame's time is exactly its pose, the arm is still moving then
+(motion blur) and encoder samples taken faster than the camera interpolate
+back to the frame times.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+
+EXPERIMENTS = ("i", "ii", "iii", "wander")
+_D = np.pi / 180
+
+
+def _sweep(waypoints_deg, n: int) -> np.ndarray:
+    """``n`` angles evenly spaced along the piecewise-linear path through waypoints."""
+    w = np.asarray(waypoints_deg, dtype=np.float64)
+    seg = np.abs(np.diff(w))
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    s = np.linspace(0.0, cum[-1], n)
+    return np.interp(s, cum, w) * _D
+
+
+def experiment_poses(experiment: str, n_frames: int, rng: np.random.Generator | None = None):
+    """Joint angles ``(n_frames, 2)`` (radians) of an experiment's frames.
+
+    Parameters
+    ----------
+    experiment : {'i', 'ii', 'iii', 'wander'}
+    n_frames : int
+    rng : numpy.random.Generator, optional
+        For ``wander`` (default seed 0).
+    """
+    if experiment not in EXPERIMENTS:
+        raise ValueError(f"experiment {experiment!r} is not one of {', '.join(EXPERIMENTS)}")
+    if n_frames < 2:
+        raise ValueError(f"a session needs at least 2 frames, got {n_frames}")
+    sweep = [0.0, 90.0, -90.0, 0.0]
+    q = np.zeros((n_frames, 2))
+    if experiment == "i":
+        q[:, 0] = _sweep(sweep, n_frames)
+    elif experiment == "ii":
+        q[:, 1] = _sweep(sweep, n_frames)
+    elif experiment == "iii":
+        q[:, 0] = -45.0 * _D
+        q[:, 1] = _sweep(sweep, n_frames)
+    else:
+        rng = rng if rng is not None else np.random.default_rng(0)
+        lim = np.array([100.0, 150.0]) * _D
+        for k in range(1, n_frames):
+            step = rng.uniform(-15.0, 15.0, 2) * _D
+            if rng.random() < 0.15:
+                step *= 0.1  # the arm pauses now and then
+            nxt = q[k - 1] + step
+            # Reflect at the joint limits.
+            nxt = np.where(nxt > lim, 2 * lim - nxt, nxt)
+            nxt = np.where(nxt < -lim, -2 * lim - nxt, nxt)
+            q[k] = nxt
+    return q
+
+
+def frame_times(n_frames: int, fps: float, rng: np.random.Generator | None = None,
+                jitter_s: float = 0.02) -> np.ndarray:
+    """Capture times ``k / fps`` plus a little timing jitter, strictly increasing."""
+    if not fps > 0:
+        raise ValueError(f"fps must be positive, got {fps}")
+    t = np.arange(n_frames) / fps
+    if rng is not None and jitter_s > 0:
+        t = t + rng.uniform(-jitter_s, jitter_s, n_frames) * min(1.0, 0.2 / fps)
+        t[0] = 0.0
+    return t
+
+
+@dataclass(frozen=True)
+class Motion:
+    """Continuous joint motion through ``poses`` at ``times`` (PCHIP, held at the ends).
+
+    ``at(t)`` gives ``(N, 2)`` angles, ``rate(t)`` their derivative (rad/s).
+    """
+
+    times: np.ndarray
+    poses: np.ndarray
+
+    @property
+    def _interp(self) -> PchipInterpolator:
+        t = np.asarray(self.times, dtype=np.float64)
+        q = np.asarray(self.poses, dtype=np.float64)
+        dt = t[1] - t[0] if t.size > 1 else 1.0
+        # Hold still before the first and after the last frame.
+        tt = np.concatenate([[t[0] - 2 * dt, t[0] - dt], t, [t[-1] + dt, t[-1] + 2 * dt]])
+        qq = np.concatenate([q[:1], q[:1], q, q[-1:], q[-1:]])
+        return PchipInterpolator(tt, qq, axis=0)
+
+    def at(self, t) -> np.ndarray:
+        return self._interp(np.asarray(t, dtype=np.float64))
+
+    def rate(self, t) -> np.ndarray:
+        return self._interp.derivative()(np.asarray(t, dtype=np.float64))
+
+
+def encoder_samples(motion: Motion, counts_per_rev=(2000, 2000), rate_hz: float = 20.0,
+                    margin_s: float = 0.25):
+    """Quantized encoder readings covering the frames.
+
+    ``counts = round(angle * counts_per_rev / (2 pi))``, sampled every
+    ``1 / rate_hz`` s from ``margin_s`` before the first frame to after the last.
+
+    Returns
+    -------
+    t : (N,) ndarray
+    counts : (N, 2) int ndarray
+    """
+    t0 = float(motion.times[0]) - margin_s
+    t1 = float(motion.times[-1]) + margin_s
+    t = np.arange(t0, t1 + 0.5 / rate_hz, 1.0 / rate_hz)
+    q = motion.at(t)
+    counts = np.round(q * np.asarray(counts_per_rev, dtype=np.float64) / (2 * np.pi))
+    return t, counts.astype(np.int64)

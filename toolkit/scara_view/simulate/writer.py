@@ -1,0 +1,344 @@
+"""Write a simulated session folder that follows the session contract (format 1).
+
+Layout written by `write_session`::
+
+    OUT/
+      session.toml              manifest (HSV ranges that contain the rendered paint)
+      frames/frame_0000.jpg     raw frames (or .png)
+      frames.csv                file,t
+      encoders.csv              t,joint1_counts,joint2_counts (2000 counts/rev, 20 Hz)
+      annotations.csv           file,marker,u,v: clicks with human noise, visible markers only
+      calibration/intrinsics/   ChArUco photos through the same lens
+      calibration/plane.png     the plane target lying in (or below) the marker plane
+      calibration/camera.yaml   only with calibration="truth"
+      calibration/plane.yaml    only with calibration="truth"
+      truth/                    what the other commands must not read:
+        camera.yaml, plane.yaml (world_to_normalized of the marker plane Z = 0)
+        frames.csv              per frame: true joints, marker projections, visibility, world x, y
+        intrinsics_poses.csv    board -> camera pose of every intrinsics photo
+        distractors.csv         what was placed where
+"""
+
+from __future__ import annotations
+
+import csv
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..geometry.plane import PlaneHomography
+from ..session.calibration_files import write_camera, write_plane
+from ..session.manifest import TargetSpec
+from . import boards
+from .distractors import place_distractors
+from .rig import Rig, camera_model
+from .scene import MARKERS, Scene
+from .trajectories import Motion, encoder_samples, experiment_poses, frame_times
+
+#: HSV ranges written to the manifest; `tests/simulate` checks they hold the rendered paint.
+HSV_RANGES = {
+    "green": [[[40, 70, 45], [85, 255, 255]]],
+    "red": [[[0, 90, 50], [10, 255, 255]], [[170, 90, 50], [179, 255, 255]]],
+}
+COUNTS_PER_REV = (2000, 2000)
+ENCODER_HZ = 20.0
+INTRINSICS_TARGET = TargetSpec("charuco", (7, 5), 40.0, 30.0, "DICT_5X5_100")
+PLANE_TARGETS = ("charuco", "chessboard")
+CALIBRATION_MODES = ("none", "truth")
+FORMATS = ("jpg", "png")
+_OWN = ("session.toml", "frames", "frames.csv", "encoders.csv", "annotations.csv",
+        "calibration", "truth")
+
+
+def plane_target(kind: str = "charuco", offset_mm: float = 0.0) -> TargetSpec:
+    """The plane target lying flat in front of the base, covering the arm's workspace.
+
+    ``board_to_world`` puts the board's x along world +x and its y along
+    world -y (seen from above, the board reads normally), centred on
+    ``x = 0`` between ``y`` of about 150 and 470 mm.
+    """
+    if kind not in PLANE_TARGETS:
+        raise ValueError(f"plane target {kind!r} is not one of {', '.join(PLANE_TARGETS)}")
+    if kind == "charuco":
+        sq, (nx, ny) = 40.0, (11, 8)
+        b2w = np.array([[1.0, 0.0, -nx * sq / 2], [0.0, -1.0, 150.0 + ny * sq]])
+        return TargetSpec("charuco", (nx, ny), sq, 30.0, "DICT_4X4_100", b2w, float(offset_mm))
+    sq, (nx, ny) = 40.0, (11, 8)
+    # Inner corner 0 at the board origin; the squares span [-sq, (n - 1) sq].
+    cx, cy = (nx - 2) * sq / 2, (ny - 2) * sq / 2
+    b2w = np.array([[1.0, 0.0, -cx], [0.0, -1.0, 310.0 + cy]])
+    return TargetSpec("chessboard", (nx, ny), sq, None, None, b2w, float(offset_mm))
+
+
+def _prepare(out: Path, force: bool) -> None:
+    if out.exists() and not out.is_dir():
+        raise FileExistsError(f"{out} exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()):
+        if not force:
+            raise FileExistsError(f"{out} is not empty: pass --force to overwrite it")
+        for name in _OWN:
+            p = out / name
+            if p.is_dir():
+                shutil.rmtree(p)
+            elif p.exists():
+                p.unlink()
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def _imwrite(path: Path, image, fmt: str) -> None:
+    params = [cv2.IMWRITE_JPEG_QUALITY, 90] if fmt == "jpg" else [cv2.IMWRITE_PNG_COMPRESSION, 3]
+    if not cv2.imwrite(str(path), image, params):
+        raise OSError(f"cannot write {path}")
+
+
+def _fmt(x) -> str:
+    return repr(float(x)) if isinstance(x, float) else str(x)
+
+
+def _target_toml(section: str, tg: TargetSpec, extra: dict | None = None) -> list[str]:
+    lines = [f"[{section}]", f'kind = "{tg.kind}"', f"squares = [{tg.squares[0]}, {tg.squares[1]}]",
+             f"square_mm = {tg.square_mm!r}"]
+    if tg.kind == "charuco":
+        lines += [f"marker_mm = {tg.marker_mm!r}", f'dictionary = "{tg.dictionary}"']
+    if tg.board_to_world is not None:
+        B = np.asarray(tg.board_to_world)
+        rows = ", ".join("[" + ", ".join(_fmt(float(v)) for v in r) + "]" for r in B)
+        lines += [
+            "# board coordinates (mm) -> world (mm): [x_w, y_w] = board_to_world @ [x_b, y_b, 1]",
+            f"board_to_world = [{rows}]",
+            f"marker_plane_offset_mm = {float(tg.marker_plane_offset_mm)!r}",
+        ]
+    for k, v in (extra or {}).items():
+        lines.append(f"{k} = {v}")
+    return lines
+
+
+def manifest_text(name: str, description: str, lens: str, fps: float, rig: Rig,
+                  intrinsics: TargetSpec, plane: TargetSpec, plane_extra: dict | None = None) -> str:
+    """The ``session.toml`` of a simulated session."""
+    lines = ["format = 1", "", "[session]", f"name = {_q(name)}", f"description = {_q(description)}",
+             "", "[camera]", f'model = "{lens}"', f"fps = {float(fps)!r}", "", "[arm]",
+             f"link_lengths_mm = [{rig.link_lengths_mm[0]!r}, {rig.link_lengths_mm[1]!r}]",
+             f"counts_per_rev = [{COUNTS_PER_REV[0]}, {COUNTS_PER_REV[1]}]",
+             "zero_counts = [0, 0]", ""]
+    for mname, role, paint in MARKERS:
+        colour = "red" if paint.albedo[2] > paint.albedo[1] else "green"
+        rng = ", ".join(f"[[{lo[0]}, {lo[1]}, {lo[2]}], [{hi[0]}, {hi[1]}, {hi[2]}]]"
+                        for lo, hi in HSV_RANGES[colour])
+        lines += ["[[markers]]", f'name = "{mname}"', f'role = "{role}"',
+                  f"diameter_mm = {rig.marker_diameter_mm!r}", f"hsv_ranges = [{rng}]", ""]
+    lines += _target_toml("calibration.intrinsics", intrinsics) + [""]
+    lines += _target_toml("calibration.plane", plane, plane_extra) + [""]
+    return "\n".join(lines)
+
+
+def _q(s: str) -> str:
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"').replace("\n", " ") + '"'
+
+
+def _write_csv(path: Path, header, rows) -> None:
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        w.writerows(rows)
+
+
+def _num(x, nd=4) -> str:
+    return "" if not np.isfinite(x) else f"{x:.{nd}f}"
+
+
+def write_calibration_photos(out, scene: Scene, rng: np.random.Generator, n_photos: int = 14,
+                             plane: TargetSpec | None = None,
+                             intrinsics: TargetSpec = INTRINSICS_TARGET,
+                             progress: Callable[[str], None] | None = None) -> dict:
+    """Render ``calibration/intrinsics/*.png`` and ``calibration/plane.png``.
+
+    Returns
+    -------
+    dict
+        ``poses`` (file, R, t) of the intrinsics photos and ``plane_extra``
+        manifest fields (``corner0_near_px`` for a chessboard).
+    """
+    out = Path(out)
+    cam = scene.camera
+    plane = plane or plane_target()
+    idir = out / "calibration" / "intrinsics"
+    idir.mkdir(parents=True, exist_ok=True)
+    tex = boards.board_texture(intrinsics)
+    poses = boards.intrinsics_poses(cam, intrinsics, n_photos, rng)
+    written = []
+    for k, (R, t) in enumerate(poses):
+        img = boards.render_board_photo(cam, R, t, intrinsics, rng, scene._bg.image, texture=tex,
+                                        **boards.photo_settings(rng))
+        name = f"charuco_{k:02d}.png"
+        _imwrite(idir / name, img, "png")
+        written.append((name, R, t))
+        if progress:
+            progress(f"calibration photo {k + 1}/{len(poses)}")
+    R_wc, t_wc = scene.R, scene.t
+    Rb, tb = boards.plane_board_pose(plane, R_wc, t_wc)
+    img = boards.render_board_photo(cam, Rb, tb, plane, rng, scene._bg.image, light=1.0,
+                                    blur_px=0.7, gradient=(0.15, -0.1), hotspot=(0.35, 0.5, 0.12))
+    _imwrite(out / "calibration" / "plane.png", img, "png")
+    extra = {}
+    if plane.kind == "chessboard":
+        uv = cam.rays_to_pixel((Rb @ np.zeros(3) + tb)[None])[0]
+        extra["corner0_near_px"] = f"[{uv[0]:.1f}, {uv[1]:.1f}]"
+    return {"poses": written, "plane_extra": extra, "plane_pose": (Rb, tb)}
+
+
+def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 1440),
+                  seed: int = 0, lens: str = "fisheye", fps: float = 0.5,
+                  distractors: bool = False, plane_offset_mm: float = 0.0,
+                  plane_target_kind: str = "charuco", calibration: str = "none",
+                  image_format: str = "jpg", n_intrinsics: int = 14, name: str | None = None,
+                  force: bool = False, rig: Rig | None = None,
+                  progress: Callable[[str], None] | None = None) -> Path:
+    """Render a session of the rig and write it as a session folder.
+
+    Parameters
+    ----------
+    out : str or Path
+        Session folder; must be empty or absent unless `force`.
+    experiment : {'i', 'ii', 'iii', 'wander'}
+        Trajectory (see `trajectories.experiment_poses`).
+    n_frames : int
+    size : (int, int)
+        ``(width, height)`` of the frames.
+    seed : int
+        Everything random (texture, wander, noise, clicks, distractors) follows it.
+    lens : {'fisheye', 'pinhole'}
+    fps : float
+        Nominal frame rate (frames are ``1 / fps`` s apart, with jitter).
+    distractors : bool
+        Add a tomato and leaves (red/green, not markers).
+    plane_offset_mm : float
+        The plane target lies this far below the marker plane.
+    plane_target_kind : {'charuco', 'chessboard'}
+    calibration : {'none', 'truth'}
+        ``truth`` also copies the true camera.yaml / plane.yaml into ``calibration/``.
+    image_format : {'jpg', 'png'}
+    n_intrinsics : int
+        Number of intrinsics photos (0 for none).
+    name : str, optional
+        ``[session] name`` (default ``sim-<experiment>``).
+    force : bool
+        Overwrite the session files in a non-empty `out`.
+    rig : Rig, optional
+    progress : callable, optional
+        Called with a one-line message as the work proceeds.
+
+    Returns
+    -------
+    Path
+        The session folder.
+    """
+    from .trajectories import EXPERIMENTS
+
+    if experiment not in EXPERIMENTS:
+        raise ValueError(f"experiment {experiment!r} is not one of {', '.join(EXPERIMENTS)}")
+    if calibration not in CALIBRATION_MODES:
+        raise ValueError(f"calibration {calibration!r} is not one of none, truth")
+    if image_format not in FORMATS:
+        raise ValueError(f"format {image_format!r} is not one of {', '.join(FORMATS)}")
+    if not np.isfinite(plane_offset_mm) or plane_offset_mm < 0:
+        raise ValueError(f"plane offset must be >= 0 mm, got {plane_offset_mm}")
+    out = Path(out)
+    rig = rig or Rig()
+    if plane_offset_mm >= -rig.table_z_mm:
+        # Keep the table below the target.
+        from dataclasses import replace
+
+        rig = replace(rig, table_z_mm=-plane_offset_mm - 1.0)
+    camera = camera_model(lens, size)  # validates lens and size before touching `out`
+    plane = plane_target(plane_target_kind, plane_offset_mm)
+    _prepare(out, force)
+    say = progress or (lambda msg: None)
+
+    scene = Scene(rig=rig, camera=camera, seed=seed)
+    poses = experiment_poses(experiment, n_frames, np.random.default_rng([seed, 1]))
+    times = frame_times(n_frames, fps, np.random.default_rng([seed, 2]))
+    motion = Motion(times, poses)
+    if distractors:
+        scene.distractors = place_distractors(scene, poses, np.random.default_rng([seed, 3]))
+
+    fdir = out / "frames"
+    fdir.mkdir()
+    click_rng = np.random.default_rng([seed, 4])
+    click_scale = max(camera.width / 1920.0, 0.5)
+    truth_rows, frame_rows, ann_rows = [], [], []
+    names = [m[0] for m in MARKERS]
+    rates = motion.rate(times)
+    for k in range(n_frames):
+        image, tr = scene.render_frame(poses[k], t=float(times[k]), joint_rates=rates[k],
+                                       rng=np.random.default_rng([seed, 5, k]))
+        fname = f"frame_{k:04d}.{image_format}"
+        _imwrite(fdir / fname, image, image_format)
+        frame_rows.append([fname, f"{times[k]:.4f}"])
+        row = [k, fname, f"{times[k]:.4f}", f"{tr['joint1']:.6f}", f"{tr['joint2']:.6f}"]
+        for n in names:
+            row += [_num(tr[f"u_{n}"]), _num(tr[f"v_{n}"]), tr[f"visible_{n}"],
+                    _num(tr[f"x_{n}"], 3), _num(tr[f"y_{n}"], 3), _num(tr[f"fraction_{n}"], 3),
+                    _num(tr[f"radius_px_{n}"], 2)]
+        row += [_num(tr["blur_px"], 2)]
+        truth_rows.append(row)
+        for n in names:
+            if not tr[f"visible_{n}"]:
+                continue
+            sigma = 1.2 if click_rng.random() > 0.06 else 4.0
+            du, dv = click_rng.normal(0, sigma * click_scale, 2)
+            u = float(np.clip(tr[f"u_{n}"] + du, 0, camera.width - 1))
+            v = float(np.clip(tr[f"v_{n}"] + dv, 0, camera.height - 1))
+            ann_rows.append([fname, n, f"{u:.1f}", f"{v:.1f}"])
+        if (k + 1) % 10 == 0 or k + 1 == n_frames:
+            say(f"rendered {k + 1}/{n_frames} frames")
+
+    _write_csv(out / "frames.csv", ["file", "t"], frame_rows)
+    _write_csv(out / "annotations.csv", ["file", "marker", "u", "v"], ann_rows)
+    te, counts = encoder_samples(motion, COUNTS_PER_REV, ENCODER_HZ)
+    _write_csv(out / "encoders.csv", ["t", "joint1_counts", "joint2_counts"],
+               [[f"{a:.3f}", int(c[0]), int(c[1])] for a, c in zip(te, counts, strict=True)])
+
+    calib = write_calibration_photos(out, scene, np.random.default_rng([seed, 6]),
+                                     n_intrinsics, plane, progress=say)
+
+    tdir = out / "truth"
+    tdir.mkdir()
+    write_camera(tdir / "camera.yaml", camera)
+    H = PlaneHomography(rig.world_to_normalized(0.0))
+    write_plane(tdir / "plane.yaml", H)
+    header = ["frame", "file", "t", "joint1", "joint2"]
+    for n in names:
+        header += [f"u_{n}", f"v_{n}", f"visible_{n}", f"x_{n}", f"y_{n}", f"fraction_{n}",
+                   f"radius_px_{n}"]
+    header += ["blur_px"]
+    _write_csv(tdir / "frames.csv", header, truth_rows)
+    prow = []
+    for fname, R, t in calib["poses"]:
+        rvec = cv2.Rodrigues(np.asarray(R, dtype=np.float64))[0].ravel()
+        prow.append([fname] + [f"{v:.6f}" for v in rvec] + [f"{v:.4f}" for v in t])
+    _write_csv(tdir / "intrinsics_poses.csv", ["file", "rx", "ry", "rz", "tx", "ty", "tz"], prow)
+    drows = []
+    for o in scene.distractors:
+        kind = {"sphere": "tomato", "capsule": "calyx"}.get(type(o).__name__.lower(), "leaf")
+        if kind == "calyx":
+            continue
+        c = o.centre if hasattr(o, "centre") else o.a
+        uv = rig.project(camera, np.asarray(c)[None])[0]
+        drows.append([kind, o.obj_id] + [f"{v:.1f}" for v in c] + [_num(uv[0], 1), _num(uv[1], 1)])
+    _write_csv(tdir / "distractors.csv", ["kind", "id", "x", "y", "z", "u", "v"], drows)
+
+    if calibration == "truth":
+        shutil.copy(tdir / "camera.yaml", out / "calibration" / "camera.yaml")
+        shutil.copy(tdir / "plane.yaml", out / "calibration" / "plane.yaml")
+
+    desc = (f"simulated experiment {experiment}: {n_frames} frames {camera.width}x{camera.height}, "
+            f"{lens} lens, seed {seed}" + (", distractors" if distractors else ""))
+    text = manifest_text(name or f"sim-{experiment}", desc, lens, fps, rig, INTRINSICS_TARGET,
+                         plane, calib["plane_extra"])
+    (out / "session.toml").write_text(text, encoding="utf-8")
+    say(f"wrote {out}")
+    return out
