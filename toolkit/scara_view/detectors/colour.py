@@ -240,6 +240,10 @@ class Window:
     def shape(self) -> tuple[int, int]:
         return (self.y1 - self.y0, self.x1 - self.x0)
 
+    def interior_edges(self, image_size: tuple[int, int]) -> tuple[bool, bool, bool, bool]:
+        """Which edges (left, top, right, bottom) lie inside the image, not on its border."""
+        return (self.x0 > 0, self.y0 > 0, self.x1 < image_size[0], self.y1 < image_size[1])
+
     def crop(self, image: np.ndarray) -> np.ndarray:
         """The window's view of `image` (no copy)."""
         return image[self.y0:self.y1, self.x0:self.x1]

@@ -188,7 +188,8 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
                     diameter_px=(14.0, 100.0), min_area: float | None = None,
                     min_circularity: float = 0.7, centre: str = "limb",
                     grow=(0.7, 0.3), open_px: int = 3, close_px: int = 5,
-                    image: np.ndarray | None = None) -> tuple[list[Candidate], str]:
+                    image: np.ndarray | None = None,
+                    interior_edges=(False, False, False, False)) -> tuple[list[Candidate], str]:
     """Find and measure the marker-like blobs of one colour in an HSV window.
 
     Steps: `colour.hsv_mask`, `clean_mask`, external contours; each blob that
@@ -218,6 +219,10 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
         Kernel sizes of `clean_mask`.
     image : (H, W, 3) ndarray, optional
         The raw frame the window was cut from (for ``centre='limb'``).
+    interior_edges : 4 bools
+        Window edges (left, top, right, bottom) inside the image
+        (`Window.interior_edges`): a blob touching one continues outside the
+        window, so it is not measured (its centre would be cut off).
 
     Returns
     -------
@@ -245,9 +250,17 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
     largest = 0.0
     smallest_d, biggest_d = np.inf, 0.0
     shape_rejects: list[float] = []
+    cut = 0
+    H, W = mask.shape[:2]
     for c in contours:
         if grow is not None and cv2.contourArea(c) >= 0.25 * min_area:
             c = _grow_blob(hsv, c, hsv_ranges, grow, open_px, close_px)
+        if any(interior_edges):
+            x, y, w, h = cv2.boundingRect(c)
+            if ((interior_edges[0] and x == 0) or (interior_edges[1] and y == 0)
+                    or (interior_edges[2] and x + w >= W) or (interior_edges[3] and y + h >= H)):
+                cut += 1
+                continue
         area = cv2.contourArea(c) + 0.5 * cv2.arcLength(c, True)  # pixel-count area
         largest = max(largest, area)
         if area < min_area:
@@ -279,6 +292,9 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
         out.sort(key=lambda c: -c.score)
         return out, ""
     n = len(contours)
+    if cut == n:
+        return [], (f"{REJECTED_SIZE}: {cut} blob(s) run past the search window's edge "
+                    "(larger than a marker, or off the hint)")
     if shape_rejects:
         return [], (f"{REJECTED_SHAPE}: {len(shape_rejects)} of {n} blob(s) of the right size, "
                     f"best circularity {max(shape_rejects):.2f} < {min_circularity:.2f}")
@@ -396,7 +412,8 @@ class ContourDetector(Detector):
                     cache.hsv(win), spec.hsv_ranges, win.offset, diameter_px=self.diameter_px,
                     min_area=self.min_area, min_circularity=self.min_circularity,
                     centre=self.centre, grow=self.grow, open_px=self.open_px,
-                    close_px=self.close_px, image=frame.image)
+                    close_px=self.close_px, image=frame.image,
+                    interior_edges=win.interior_edges(self.image_size))
                 cands, why = drop_out_of_view(cands, why, self.camera)
                 done[key] = (cands, why)
             cands, why = done[key]

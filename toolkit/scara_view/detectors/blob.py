@@ -1,0 +1,210 @@
+"""Blobs on a colour-likelihood image (scikit-image), refined at full scale.
+
+1. The search window is reduced by ``scale`` (``cv2.INTER_AREA``) and turned
+   into the marker's colour likelihood (`colour.ColourModel`, Eq. 17).
+2. ``skimage.feature.blob_log`` / ``blob_dog`` / ``blob_doh`` (``method``)
+   find bright blobs there, over the sigmas the expected marker size allows:
+   radius ``r = sigma sqrt(2)`` for LoG and DoG, ``r = sigma`` for DoH, over
+   ``[0.6 r_min, 1.3 r_max]`` at the reduced scale. (A full 1920x1440 frame
+   takes seconds with ``blob_log``; at 1/4 scale tens of milliseconds.
+   ``blob_dog``'s default sigmas miss 40 px discs: the sigmas here come from
+   the marker size.)
+3. Each blob is re-measured in a small full-resolution window with the
+   contour detector's steps (`contour.find_candidates`: size and shape tests,
+   limb-fit centre), which also gives the miss reasons. Blobs whose window
+   cuts the blob (something larger than a marker) are dropped.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import cv2
+import numpy as np
+from skimage.feature import blob_dog, blob_doh, blob_log
+
+from .base import NO_COLOUR, REJECTED_SHAPE, REJECTED_SIZE, Detector, MarkerObservation, SearchHint
+from .colour import NEGLIGIBLE, ColourModel, Window, search_window, to_hsv
+from .contour import (
+    Candidate,
+    FrameCache,
+    _check_diameter,
+    _requested,
+    drop_out_of_view,
+    find_candidates,
+    image_scale,
+    observation,
+)
+
+METHODS = ("log", "dog", "doh")
+DEFAULT_THRESHOLD = {"log": 0.1, "dog": 0.1, "doh": 0.005}
+_REASON_RANK = {NO_COLOUR: 0, REJECTED_SIZE: 1, REJECTED_SHAPE: 2}
+
+
+def find_blobs(likelihood: np.ndarray, radius_px: tuple[float, float], method: str = "log",
+               threshold: float | None = None, num_sigma: int = 6) -> np.ndarray:
+    """Bright round blobs of a likelihood image: ``(K, 3)`` rows of ``(u, v, radius)``.
+
+    Parameters
+    ----------
+    likelihood : (H, W) float ndarray
+        In [0, 1].
+    radius_px : (float, float)
+        Smallest and largest blob radius to look for, pixels of this image.
+    method : {'log', 'dog', 'doh'}
+    threshold : float, optional
+        Detector response threshold; default `DEFAULT_THRESHOLD` of the method.
+    num_sigma : int
+        Scales tried by LoG and DoH.
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown blob method {method!r}; valid: {', '.join(METHODS)}")
+    th = DEFAULT_THRESHOLD[method] if threshold is None else float(threshold)
+    k = 1.0 if method == "doh" else np.sqrt(2.0)
+    smin = max(0.7, radius_px[0] / k)
+    smax = max(smin * 1.01, radius_px[1] / k)
+    if method == "log":
+        b = blob_log(likelihood, min_sigma=smin, max_sigma=smax, num_sigma=num_sigma,
+                     threshold=th, exclude_border=False)
+    elif method == "dog":
+        b = blob_dog(likelihood, min_sigma=smin, max_sigma=smax, sigma_ratio=1.6,
+                     threshold=th, exclude_border=False)
+    else:
+        b = blob_doh(likelihood.astype(np.float64), min_sigma=smin, max_sigma=smax,
+                     num_sigma=num_sigma, threshold=th)
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 3)
+    return np.column_stack([b[:, 1], b[:, 0], b[:, 2] * k])
+
+
+class BlobDetector(Detector):
+    """scikit-image blob detection on the colour likelihood, refined at full scale.
+
+    Parameters
+    ----------
+    markers, image_size, camera
+        See `Detector`.
+    method : {'log', 'dog', 'doh'}
+        scikit-image blob detector (default ``log``).
+    scale : float, optional
+        Reduction of the search window before blob detection; default 1/4 at
+        1920x1440 (the same reduced size for other resolutions), at most 1.
+    threshold : float, optional
+        Blob response threshold; default per method (`DEFAULT_THRESHOLD`).
+    num_sigma : int
+        Scales tried by LoG and DoH.
+    diameter_px, min_area, min_circularity, centre
+        Of the full-scale refinement; as the contour detector's.
+    """
+
+    name = "blob"
+
+    def __init__(self, markers, image_size, camera=None, *, method: str = "log",
+                 scale: float | None = None, threshold: float | None = None,
+                 num_sigma: int = 6, diameter_px=None, min_area: float | None = None,
+                 min_circularity: float = 0.7, centre: str = "limb", **options):
+        super().__init__(markers, image_size, camera, **options)
+        if method not in METHODS:
+            raise ValueError(f"unknown blob method {method!r}; valid: {', '.join(METHODS)}")
+        self.method = method
+        self.scale = (min(1.0, 0.25 / image_scale(self.image_size)) if scale is None
+                      else float(scale))
+        if not 0 < self.scale <= 1:
+            raise ValueError(f"scale must be in (0, 1], got {scale}")
+        self.threshold = threshold
+        self.num_sigma = int(num_sigma)
+        self.diameter_px = _check_diameter(diameter_px, self.image_size)
+        self.min_area = min_area
+        self.min_circularity = float(min_circularity)
+        self.centre = centre
+        self._spec = {m.name: m for m in self.markers}
+        self._model = {m.name: ColourModel.from_ranges(m.hsv_ranges) for m in self.markers}
+
+    def detect(self, frame, hints: Mapping[str, SearchHint] | None = None,
+               markers: Sequence[str] | None = None) -> dict[str, MarkerObservation]:
+        cache = FrameCache(frame.image)
+        done: dict[tuple, tuple[list[Candidate], str, np.ndarray]] = {}
+        out = {}
+        for name in _requested(self, markers):
+            hint = (hints or {}).get(name)
+            win, why = search_window(hint, self.image_size, self.camera,
+                                     pad=self.diameter_px[1] / 2)
+            if win is None:
+                out[name] = MarkerObservation.miss(name, why)
+                continue
+            key = (win.x0, win.y0, win.x1, win.y1, self._spec[name].hsv_array().tobytes())
+            if key not in done:
+                done[key] = self._search(frame.image, cache, win, name)
+            cands, why, blobs = done[key]
+            out[name] = observation(name, cands, why, blobs=blobs.copy())
+        return out
+
+    def _refine(self, image, cache, spec, u, v, radius):
+        """Contour measurement in a window of `radius` (+4 px) around a blob."""
+        h, w = image.shape[:2]
+        sub, _ = search_window(SearchHint(np.array([u, v]), radius), (w, h), pad=4)
+        got, why = find_candidates(
+            cache.hsv(sub), spec.hsv_ranges, sub.offset, diameter_px=self.diameter_px,
+            min_area=self.min_area, min_circularity=self.min_circularity, centre=self.centre,
+            image=image, interior_edges=sub.interior_edges((w, h)))
+        got = [c for c in got if np.hypot(u - c.uv[0], v - c.uv[1]) <= max(radius, c.radius)]
+        if not got and not why:
+            why = f"{REJECTED_SIZE}: no marker-sized blob at ({u:.0f}, {v:.0f})"
+        return got, why
+
+    def _search(self, image, cache, win: Window, name):
+        spec = self._spec[name]
+        crop = win.crop(image)
+        s = self.scale
+        if s < 1:
+            size = (max(1, round(crop.shape[1] * s)), max(1, round(crop.shape[0] * s)))
+            small = cv2.resize(crop, size, interpolation=cv2.INTER_AREA)
+            sx, sy = crop.shape[1] / size[0], crop.shape[0] / size[1]
+        else:
+            small, sx, sy = crop, 1.0, 1.0
+        lik = self._model[name].weight(to_hsv(small))
+        dmin, dmax = self.diameter_px
+        none = np.empty((0, 3))
+        if lik.max(initial=0.0) < NEGLIGIBLE:
+            return [], f"{NO_COLOUR}: no pixel reached colour likelihood {NEGLIGIBLE}", none
+        found = find_blobs(lik, (0.6 * dmin / 2 / sx, 1.3 * dmax / 2 / sx), self.method,
+                           self.threshold, self.num_sigma)
+        # Back to raw pixels: a reduced pixel's centre is at (i + 0.5) * s - 0.5.
+        blobs = np.column_stack([win.x0 + (found[:, 0] + 0.5) * sx - 0.5,
+                                 win.y0 + (found[:, 1] + 0.5) * sy - 0.5, found[:, 2] * sx])
+        if not len(blobs):
+            area = float((lik >= NEGLIGIBLE).sum()) * sx * sy
+            small_area = 0.5 * np.pi * (dmin / 2) ** 2 if self.min_area is None else self.min_area
+            if area < small_area:
+                why = f"{REJECTED_SIZE}: colour area {area:.0f} px^2 < {small_area:.0f}, no blob"
+            elif area > 1.2 * np.pi * (dmax / 2) ** 2:
+                why = f"{REJECTED_SIZE}: colour area {area:.0f} px^2, no blob {dmax:.0f} px or less"
+            else:
+                why = f"{REJECTED_SHAPE}: colour area {area:.0f} px^2 but no round blob"
+            return [], why, blobs
+        cands: list[Candidate] = []
+        reasons = []
+        h, w = image.shape[:2]
+        for u, v, r in blobs:
+            got, why = self._refine(image, cache, spec, u, v, max(2.0 * r, dmin))
+            if not got and why.startswith(REJECTED_SIZE) and "window" in why:
+                got, why = self._refine(image, cache, spec, u, v, dmax / 2 + 4)
+            cands.extend(got)
+            if why:
+                reasons.append(why)
+        cands = _dedupe(cands)
+        cands, why = drop_out_of_view(cands, "", self.camera)
+        if cands:
+            return cands, "", blobs
+        if why:
+            return [], why, blobs
+        reasons.sort(key=lambda r: -_REASON_RANK.get(r.split(":", 1)[0], 0))
+        return [], reasons[0], blobs
+
+
+def _dedupe(cands: list[Candidate]) -> list[Candidate]:
+    """Best first; a candidate within half a radius of a better one is the same blob."""
+    out: list[Candidate] = []
+    for c in sorted(cands, key=lambda c: -c.score):
+        if all(np.hypot(*(c.uv - o.uv)) > 0.5 * max(c.radius, o.radius) for o in out):
+            out.append(c)
+    return out
