@@ -18,6 +18,17 @@ Inverse, from measured markers (paper Eq. 8-11), relative to the base::
 both wrapped to ``(-pi, pi]``. Note ``atan2(y, x)`` measures from ``+x``
 counter-clockwise, while ``a`` measures from ``+y`` towards ``+x``, hence the
 ``pi/2 - ...``.
+
+`joint_angles` evaluates the same angles with one ``atan2`` each, which
+avoids the rounding of the differences near the wrap::
+
+    a = atan2(x_e, y_e)                               (= Eq. 8)
+    b = atan2(d1 x d2 . (-z), d1 . d2),  d1 = elbow - base, d2 = tip - elbow
+      = atan2(d1_y d2_x - d1_x d2_y, d1_x d2_x + d1_y d2_y)   (= Eq. 9-11)
+
+(``a`` and ``b`` turn from ``+y`` towards ``+x``: clockwise when ``+y`` is
+drawn up and ``+x`` right, so ``b`` is minus the usual counter-clockwise
+angle from ``d1`` to ``d2``.)
 """
 
 from __future__ import annotations
@@ -26,10 +37,28 @@ import numpy as np
 
 
 def wrap_angle(a):
-    """Wrap angles to ``(-pi, pi]``."""
+    """Wrap angles to ``(-pi, pi]``.
+
+    Angles already in ``(-pi, pi]`` are returned unchanged (bit for bit), so
+    the function is idempotent; others move by a multiple of ``2 pi``. NaN
+    and infinities give NaN.
+
+    Parameters
+    ----------
+    a : float or array_like
+        Radians.
+
+    Returns
+    -------
+    float or ndarray
+        A float for a scalar input.
+    """
     a = np.asarray(a, dtype=np.float64)
-    w = np.mod(a + np.pi, 2 * np.pi) - np.pi  # [-pi, pi)
-    w = np.where(w <= -np.pi, w + 2 * np.pi, w)
+    with np.errstate(invalid="ignore"):
+        w = np.mod(a + np.pi, 2 * np.pi) - np.pi  # [-pi, pi) up to rounding
+        w = np.where(w <= -np.pi, w + 2 * np.pi, w)
+        w = np.where(w > np.pi, w - 2 * np.pi, w)
+        w = np.where((a > -np.pi) & (a <= np.pi), a, w)
     return w if w.ndim else float(w)
 
 
@@ -48,8 +77,8 @@ def forward_kinematics(joint1, joint2, link_lengths=(350.0, 260.0)):
     elbow, tip : ndarray, shape ``(..., 2)``
         World millimetres, relative to the base marker.
     """
-    a = np.asarray(joint1, dtype=np.float64)
-    b = np.asarray(joint2, dtype=np.float64)
+    a, b = np.broadcast_arrays(np.asarray(joint1, dtype=np.float64),
+                               np.asarray(joint2, dtype=np.float64))
     L1, L2 = link_lengths
     elbow = np.stack([L1 * np.sin(a), L1 * np.cos(a)], axis=-1)
     tip = elbow + np.stack([L2 * np.sin(a + b), L2 * np.cos(a + b)], axis=-1)
@@ -67,15 +96,20 @@ def joint_angles(base, elbow, tip):
     Returns
     -------
     joint1, joint2 : float or ndarray
-        Radians in ``(-pi, pi]``.
+        Radians in ``(-pi, pi]``. NaN where a link has zero length (two
+        markers at the same place), as the angle is then undefined.
     """
     base = np.asarray(base, dtype=np.float64)
     elbow = np.asarray(elbow, dtype=np.float64)
     tip = np.asarray(tip, dtype=np.float64)
-    e = elbow - base
-    joint1 = wrap_angle(np.pi / 2 - np.arctan2(e[..., 1], e[..., 0]))
-    v1 = base - elbow
-    v2 = tip - elbow
-    theta = np.arctan2(v2[..., 1], v2[..., 0]) - np.arctan2(v1[..., 1], v1[..., 0])
-    joint2 = wrap_angle(np.pi - theta)
+    d1 = elbow - base
+    d2 = tip - elbow
+    zero1 = (d1[..., 0] == 0) & (d1[..., 1] == 0)
+    zero2 = (d2[..., 0] == 0) & (d2[..., 1] == 0)
+    joint1 = np.arctan2(d1[..., 0], d1[..., 1])
+    cross = d1[..., 1] * d2[..., 0] - d1[..., 0] * d2[..., 1]
+    dot = d1[..., 0] * d2[..., 0] + d1[..., 1] * d2[..., 1]
+    joint2 = np.arctan2(cross, dot)
+    joint1 = wrap_angle(np.where(zero1, np.nan, joint1))
+    joint2 = wrap_angle(np.where(zero1 | zero2, np.nan, joint2))
     return joint1, joint2

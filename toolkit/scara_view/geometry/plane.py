@@ -20,7 +20,12 @@ from .camera import CameraModel
 
 
 def apply_homography(H, pts) -> np.ndarray:
-    """Map ``(N, 2)`` points through a 3x3 homography (NaN in, NaN out)."""
+    """Map points ``(..., 2)`` through a 3x3 homography (NaN in, NaN out).
+
+    ``[x', y', w]^T = H [x, y, 1]^T`` and the result is ``(x' / w, y' / w)``;
+    points mapped to infinity (``w = 0``) come back inf or NaN.
+    """
+    H = np.asarray(H, dtype=np.float64).reshape(3, 3)
     pts = np.asarray(pts, dtype=np.float64)
     flat = pts.reshape(-1, 2)
     hom = flat @ H[:, :2].T + H[:, 2]
@@ -29,7 +34,7 @@ def apply_homography(H, pts) -> np.ndarray:
     return out.reshape(pts.shape)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PlaneHomography:
     """World plane (mm) <-> normalized camera coordinates.
 
@@ -45,11 +50,21 @@ class PlaneHomography:
     rms_mm: float = float("nan")
 
     def __post_init__(self):
-        H = np.asarray(self.world_to_normalized, dtype=np.float64).reshape(3, 3)
-        if not np.isfinite(H).all() or abs(np.linalg.det(H)) < 1e-300:
-            raise ValueError("world_to_normalized is singular or not finite")
+        H = np.asarray(self.world_to_normalized, dtype=np.float64)
+        if H.shape != (3, 3) or not np.isfinite(H).all():
+            raise ValueError(f"world_to_normalized must be a finite 3x3 matrix, got {H.tolist()}")
+        if np.linalg.cond(H) > 1e15:
+            raise ValueError("world_to_normalized is singular")
         object.__setattr__(self, "world_to_normalized", H)
         object.__setattr__(self, "_inv", np.linalg.inv(H))
+        object.__setattr__(self, "rms_mm", float(self.rms_mm))
+
+    def __eq__(self, other):
+        if not isinstance(other, PlaneHomography):
+            return NotImplemented
+        return np.array_equal(self.world_to_normalized, other.world_to_normalized)
+
+    __hash__ = None
 
     @property
     def normalized_to_world(self) -> np.ndarray:
@@ -67,9 +82,31 @@ class PlaneHomography:
         """Raw pixels -> world millimetres on the marker plane."""
         return self.to_world(camera.pixel_to_normalized(uv))
 
+    def world_to_rays(self, XY) -> np.ndarray:
+        """World millimetres on the marker plane -> camera-frame rays ``(..., 3)``.
+
+        ``H [X, Y, 1]^T`` is the camera-frame point up to a scale whose sign
+        is that of ``H[2, 2]``: ``H[2, 2]`` is (up to the same scale) the
+        depth of the world origin, the base marker, which is in front of the
+        camera. So the rays returned have ``Z_c > 0`` exactly for plane
+        points in front of the camera, whichever sign the file's matrix has.
+        """
+        XY = np.asarray(XY, dtype=np.float64)
+        flat = XY.reshape(-1, 2)
+        H = self.world_to_normalized
+        rays = flat @ H[:, :2].T + H[:, 2]
+        if H[2, 2] < 0:
+            rays = -rays
+        return rays.reshape(XY.shape[:-1] + (3,))
+
     def world_to_pixel(self, camera: CameraModel, XY) -> np.ndarray:
-        """World millimetres on the marker plane -> raw pixels."""
-        return camera.normalized_to_pixel(self.to_normalized(XY))
+        """World millimetres on the marker plane -> raw pixels.
+
+        NaN for plane points behind the camera (see `world_to_rays`) or
+        outside the lens model's reach.
+        """
+        XY = np.asarray(XY, dtype=np.float64)
+        return camera.rays_to_pixel(self.world_to_rays(XY).reshape(-1, 3)).reshape(XY.shape)
 
 
 def homography_from_pose(R, t, offset_mm: float = 0.0) -> np.ndarray:
