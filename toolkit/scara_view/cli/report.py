@@ -1,0 +1,134 @@
+"""``scara-view report``: error tables against the encoders, coverage and gaps, for one or more sessions."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from .. import plugins
+from ..evaluation.report import FORMATS, format_report, report_rows
+from ..pipeline.replay import build_pipelines
+from ..pipeline.replay import replay as run_replay
+from ..pipeline.spec import parse_pipeline
+from ..session.session import Session
+from .main import UserError, friendly_errors
+from .replay import parse_frames, pipeline_options, resolve_specs
+
+DEFAULT = ("paper-kf", "paper-pf", "default")
+SUFFIX_FORMAT = {".csv": "csv", ".json": "json", ".md": "markdown", ".markdown": "markdown",
+                 ".txt": "text"}
+
+
+def default_specs():
+    """The default pipelines whose plugins are installed (a missing one is skipped with a warning)."""
+    specs = []
+    for name in DEFAULT:
+        spec = parse_pipeline(name)
+        try:
+            for kind, plugin in (("detector", spec.detector), ("tracker", spec.tracker)):
+                plugins.load(kind, plugin)
+        except (ValueError, ImportError) as e:
+            click.secho(f"warning: skipping preset {name}: {e}", fg="yellow", err=True)
+            continue
+        specs.append(spec)
+    if not specs:
+        raise UserError("none of the default pipelines can be loaded; give one with --pipeline")
+    return specs
+
+
+def check_session(s: Session) -> None:
+    """Raise a `UserError` when a session cannot give joint angles."""
+    missing = [n for n, v in (("camera.yaml", s.camera), ("plane.yaml", s.plane)) if v is None]
+    if missing:
+        raise UserError(
+            f"{s.root}: no {' or '.join(missing)} in {s.calibration_dir}: report needs joint "
+            f"angles, so the session must be calibrated first: scara-view calibrate {s.root}")
+    if tuple(s.camera.image_size) != tuple(s.image_size):
+        raise UserError(
+            f"{s.calibration_dir / 'camera.yaml'}: calibrated for "
+            f"{s.camera.image_size[0]}x{s.camera.image_size[1]} but the frames are "
+            f"{s.image_size[0]}x{s.image_size[1]}")
+
+
+def labels_for(sessions) -> list[str]:
+    """Session names, or folder names where two sessions share a name."""
+    names = [s.name for s in sessions]
+    return [s.name if names.count(s.name) == 1 else s.root.name for s in sessions]
+
+
+@click.command("report")
+@click.argument("sessions", nargs=-1, required=True,
+                type=click.Path(exists=True, file_okay=False, path_type=Path))
+@pipeline_options
+@click.option("--format", "fmt", type=click.Choice(FORMATS), default=None,
+              help="Output format (default: from --output's suffix .csv/.json/.md, else text).")
+@click.option("--output", "-o", type=click.Path(dir_okay=False, path_type=Path),
+              help="Write the report to this file instead of the terminal.")
+@click.option("--plots", "plots_dir", type=click.Path(file_okay=False, path_type=Path),
+              help="Write PNG plots here: DIR/<session>/<pipeline>-joints.png and -errors.png "
+                   "(needs scara-view[plots]).")
+@click.option("--frames", metavar="START:STOP[:STEP]",
+              help="Report only these frames of every session, e.g. 0:40 or ::2.")
+@friendly_errors
+def report(sessions, pipelines, presets, fmt, output, plots_dir, frames):
+    """Errors against the encoders, coverage and gaps for one or more SESSIONS.
+
+    Runs each pipeline over each session (no Rerun recording) and prints, per
+    session and pipeline, the paper's tables: joint-angle error mean and std in
+    degrees per joint, end-effector position error mean and std in mm, plus
+    MAE, RMSE and 95th percentile, the coverage (share of frames with a
+    measured estimate) and every gap (a run of frames without one) with its
+    cause: outside view, frame unreadable, rejected by tracker, rejected by
+    geometry, rejected size/shape, colour test failed, not annotated, unknown.
+
+    Several sessions make one table with a row per session and pipeline (the
+    paper's experiments i-iii). A session without encoders.csv gets coverage
+    and gaps only. Without --pipeline/--preset: paper-kf, paper-pf and default.
+
+    \b
+    Examples:
+      scara-view report sessions/exp-i
+      scara-view report sessions/exp-i sessions/exp-ii sessions/exp-iii --format markdown
+      scara-view report sessions/exp-i --preset default --plots plots/ -o report.json
+    """
+    if fmt is None:
+        fmt = SUFFIX_FORMAT.get(output.suffix.lower(), "text") if output is not None else "text"
+    if plots_dir is not None:
+        from ..evaluation import plots
+
+        if not plots.have_matplotlib():
+            raise UserError("--plots needs matplotlib: install scara-view[plots] "
+                            "(pip install 'scara-view[plots]')")
+    specs = resolve_specs(pipelines, presets) if (pipelines or presets) else default_specs()
+    loaded = [Session(p) for p in sessions]
+    for s in loaded:
+        check_session(s)
+    ranges = [parse_frames(frames, len(s)) for s in loaded]
+    rows = []
+    for s, label, (start, stop, step) in zip(loaded, labels_for(loaded), ranges, strict=True):
+        if s.encoders is None:
+            click.secho(f"{label}: no encoders.csv: reporting coverage and gaps only, no errors",
+                        fg="yellow", err=True)
+        pipes = build_pipelines(s, specs)
+        n = len(range(start, stop, step))
+        with click.progressbar(length=n, label=f"report {label}", show_pos=True,
+                               file=click.get_text_stream("stderr")) as bar:
+            result = run_replay(s, pipes, start=start, stop=stop, step=step,
+                                progress=lambda _: bar.update(1))
+        for idx, why in result.skipped:
+            click.secho(f"{label}: frame {idx} skipped: {why}", fg="yellow", err=True)
+        session_rows = report_rows(result, label=label)
+        rows += session_rows
+        if plots_dir is not None:
+            from ..evaluation.plots import safe_name, write_plots
+
+            written = write_plots(result, session_rows, plots_dir / safe_name(label))
+            click.echo(f"wrote {len(written)} plot(s) to {plots_dir / safe_name(label)}", err=True)
+    text = format_report(rows, fmt)
+    if output is None:
+        click.echo(text, nl=False)
+    else:
+        output.parent.mkdir(parents=True, exist_ok=True)
+        output.write_text(text, encoding="utf-8")
+        click.echo(f"wrote {output} ({fmt}, {len(rows)} row(s))", err=True)

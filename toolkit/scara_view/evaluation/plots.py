@@ -1,0 +1,228 @@
+"""PNG plots of a replay against the encoders, with the gaps shaded by cause.
+
+Two figures per session and pipeline:
+
+* ``<pipeline>-joints.png``: both joint angles over time (degrees), the
+  estimate against the encoders; predicted frames drawn hollow; gaps shaded.
+* ``<pipeline>-errors.png``: the joint errors (degrees) and the end-effector
+  error (mm) over time, from `errors.joint_errors_deg` and
+  `errors.tip_error_mm`, with each gap shaded in its cause's colour and
+  labelled.
+
+matplotlib is an optional dependency (``pip install 'scara-view[plots]'``).
+Figures are drawn with the Agg canvas directly (no pyplot, no global backend
+change), so this works without a display and in threads.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .errors import joint_errors_deg, tip_error_mm
+from .gaps import CAUSES, Gap
+
+#: A colour per gap cause (matplotlib tab10 shades), in `CAUSES` order.
+CAUSE_COLOURS = dict(zip(CAUSES, ("#d62728", "#7f7f7f", "#ff7f0e", "#9467bd", "#8c564b",
+                                  "#e377c2", "#bcbd22", "#17becf"), strict=True))
+
+ESTIMATE = "#1f77b4"
+ENCODER = "black"
+WIDTH_IN, DPI = 10.0, 100
+
+
+def _mpl():
+    """Import matplotlib's object-oriented pieces, or say how to install them."""
+    try:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+        from matplotlib.patches import Patch
+    except ImportError as e:  # pragma: no cover - depends on the environment
+        raise ImportError(
+            "plots need matplotlib, which is optional: install scara-view[plots] "
+            "(pip install 'scara-view[plots]')") from e
+    return Figure, FigureCanvasAgg, Patch
+
+
+def have_matplotlib() -> bool:
+    """True when plots can be drawn."""
+    try:
+        _mpl()
+    except ImportError:
+        return False
+    return True
+
+
+def _half_step(t: np.ndarray) -> float:
+    d = np.diff(t[np.isfinite(t)])
+    d = d[d > 0]
+    return 0.5 * float(np.median(d)) if d.size else 0.5
+
+
+def _shade(ax, gaps: Sequence[Gap], half: float, coloured: bool, label: bool):
+    for g in gaps:
+        c = CAUSE_COLOURS.get(g.cause, CAUSE_COLOURS["unknown"]) if coloured else "0.6"
+        ax.axvspan(g.t_first - half, g.t_last + half, color=c, alpha=0.18 if coloured else 0.15,
+                   lw=0, zorder=0)
+        if label:
+            which = "frame" if g.first == g.last else "frames"
+            ax.text(0.5 * (g.t_first + g.t_last), 1.0, f"{g.cause}\n{which} {g.frames_text}",
+                    transform=ax.get_xaxis_transform(), ha="center", va="bottom", fontsize=7,
+                    color=c, clip_on=False)
+
+
+def _series(ax, t, y, measured, predicted, colour, label):
+    """A line through measured frames, hollow markers for predicted ones."""
+    ym = np.where(measured, y, np.nan)
+    ax.plot(t, ym, "-", color=colour, lw=1.2, marker="o", ms=3, label=label)
+    if predicted.any():
+        ax.plot(t[predicted], y[predicted], "o", mfc="none", mec=colour, ms=4, lw=0,
+                label=f"{label} (predicted)")
+
+
+def _save(fig, canvas_cls, path: Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    canvas_cls(fig)
+    fig.savefig(path, dpi=DPI, format="png")
+    return path
+
+
+def plot_joints(t, status, joints, encoder, path, *, gaps: Sequence[Gap] = (), title: str = "") -> Path:
+    """Estimated joint angles against the encoders over time.
+
+    Parameters
+    ----------
+    t : (N,) array_like
+        Frame times, seconds.
+    status : (N,) sequence of str
+        ``measured`` / ``predicted`` / ``none``.
+    joints, encoder : (N, 2) array_like
+        Estimated and encoder angles, radians (encoder NaN where not covered
+        or absent).
+    path : path-like
+        PNG to write.
+    gaps : sequence of Gap
+        Shaded in grey.
+    title : str
+
+    Returns
+    -------
+    Path
+    """
+    Figure, Canvas, _ = _mpl()
+    t = np.asarray(t, dtype=np.float64)
+    status = np.asarray(status, dtype=object)
+    J = np.degrees(np.asarray(joints, dtype=np.float64).reshape(-1, 2))
+    E = np.degrees(np.asarray(encoder, dtype=np.float64).reshape(-1, 2))
+    measured, predicted = status == "measured", status == "predicted"
+    fig = Figure(figsize=(WIDTH_IN, 6.0), layout="constrained")
+    axes = fig.subplots(2, 1, sharex=True)
+    half = _half_step(t)
+    for k, ax in enumerate(axes):
+        _shade(ax, gaps, half, coloured=False, label=False)
+        if np.isfinite(E[:, k]).any():
+            ax.plot(t, E[:, k], "-", color=ENCODER, lw=1.0, label="encoder")
+        _series(ax, t, J[:, k], measured, predicted, ESTIMATE, "estimate")
+        ax.set_ylabel(f"joint {k + 1} (deg)")
+        ax.grid(True, alpha=0.3)
+    if gaps:
+        _, _, Patch = _mpl()
+        handles, labels = axes[0].get_legend_handles_labels()
+        handles.append(Patch(color="0.6", alpha=0.3, label="gap (no measured estimate)"))
+        axes[0].legend(handles=handles, loc="best", fontsize=8)
+    else:
+        axes[0].legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle(title or "Joint angles: estimate and encoders")
+    return _save(fig, Canvas, path)
+
+
+def plot_errors(t, status, joints, tip, encoder, link_lengths, path, *,
+                gaps: Sequence[Gap] = (), title: str = "") -> Path:
+    """Joint and end-effector errors over time, gaps shaded and labelled by cause.
+
+    Parameters
+    ----------
+    t, status, joints, encoder
+        As in `plot_joints`.
+    tip : (N, 2) array_like
+        Estimated tip, mm relative to the base.
+    link_lengths : (float, float)
+    path : path-like
+    gaps : sequence of Gap
+    title : str
+
+    Returns
+    -------
+    Path
+    """
+    Figure, Canvas, Patch = _mpl()
+    t = np.asarray(t, dtype=np.float64)
+    status = np.asarray(status, dtype=object)
+    measured, predicted = status == "measured", status == "predicted"
+    err = joint_errors_deg(joints, encoder).reshape(-1, 2)
+    tip_err = tip_error_mm(tip, encoder, link_lengths)
+    fig = Figure(figsize=(WIDTH_IN, 7.0), layout="constrained")
+    axes = fig.subplots(3, 1, sharex=True)
+    half = _half_step(t)
+    series = [(err[:, 0], "joint 1 error (deg)"), (err[:, 1], "joint 2 error (deg)"),
+              (tip_err, "tip error (mm)")]
+    for k, (ax, (y, ylabel)) in enumerate(zip(axes, series, strict=True)):
+        _shade(ax, gaps, half, coloured=True, label=(k == 0 and len(gaps) <= 12))
+        ax.axhline(0.0, color="0.3", lw=0.8)
+        _series(ax, t, y, measured, predicted, ESTIMATE, "estimate - encoder" if k < 2 else
+                "|estimate - encoder|")
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+    handles, _ = axes[0].get_legend_handles_labels()
+    for c in CAUSES:
+        if any(g.cause == c for g in gaps):
+            handles.append(Patch(color=CAUSE_COLOURS[c], alpha=0.35, label=f"gap: {c}"))
+    axes[0].legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
+                   borderaxespad=0)
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle(title or "Errors against the encoders")
+    return _save(fig, Canvas, path)
+
+
+def safe_name(text: str) -> str:
+    """A file-name part: letters, digits, ``_``, ``.`` and ``-``."""
+    return re.sub(r"[^A-Za-z0-9_.-]+", "-", text).strip("-") or "x"
+
+
+def write_plots(result, rows, folder) -> list[Path]:
+    """Both figures for every pipeline of a replay.
+
+    Parameters
+    ----------
+    result : ReplayResult
+    rows : sequence of ReportRow
+        `report.report_rows(result)` (their gaps are shaded), same order as
+        ``result.traces``.
+    folder : path-like
+        Written into as ``<pipeline>-joints.png`` and ``<pipeline>-errors.png``;
+        the errors figure only when the session has encoders.
+
+    Returns
+    -------
+    list of Path
+    """
+    folder = Path(folder)
+    L = result.session.manifest.link_lengths_mm
+    out = []
+    for tr, row in zip(result.traces, rows, strict=True):
+        a = tr.arrays()
+        name = f"{row.session} / {tr.name}"
+        cov = f"coverage {100 * row.summary.coverage:.0f}%" if row.summary.frames else ""
+        out.append(plot_joints(a["t"], a["status"], a["joints"], result.encoder,
+                               folder / f"{safe_name(tr.key)}-joints.png", gaps=row.gaps,
+                               title=f"{name}: joint angles, estimate vs encoders ({cov})"))
+        if row.has_encoders:
+            out.append(plot_errors(a["t"], a["status"], a["joints"], a["tip"], result.encoder, L,
+                                   folder / f"{safe_name(tr.key)}-errors.png", gaps=row.gaps,
+                                   title=f"{name}: errors against the encoders, gaps by cause"))
+    return out
