@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import click
@@ -113,7 +114,7 @@ def report(sessions, pipelines, presets, fmt, output, plots_dir, frames):
         pipes = build_pipelines(s, specs)
         n = len(range(start, stop, step))
         with click.progressbar(length=n, label=f"report {label}", show_pos=True,
-                               file=click.get_text_stream("stderr")) as bar:
+                               file=sys.stderr) as bar:
             result = run_replay(s, pipes, start=start, stop=stop, step=step,
                                 progress=lambda _: bar.update(1))
         for idx, why in result.skipped:
