@@ -1,0 +1,67 @@
+"""``scara-view info``: what a session holds, and every problem found in it."""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from ..session.inspection import inspect_session
+from ..session.session import Session
+from .main import friendly_errors
+
+PROGRESS_FROM = 50  # frames; shorter sessions decode without a progress bar
+
+
+@click.command("info")
+@click.argument("session", type=click.Path(path_type=str))
+@click.option("--no-decode", is_flag=True,
+              help="Do not decode every frame (faster; undecodable frames are not found).")
+@friendly_errors
+def info(session, no_decode):
+    """Print what SESSION holds and every problem found in it.
+
+    \b
+    Frames (count, first and last, folder or video, image size), time source
+    and duration, markers, calibration (camera model, image size against the
+    frames, RMS; photos), encoder coverage of the frames, annotations. Every
+    frame is decoded to find the ones that cannot be. Optional parts that are
+    missing are listed as absent; they are not problems.
+
+    \b
+    Exit status: 0 no problems, 1 problems found (listed at the end),
+    2 the session cannot be used at all (one-line error).
+    """
+    s = Session(session)
+
+    def progress(frames, n):
+        if n < PROGRESS_FROM:
+            return frames
+        return _ProgressIter(frames, n)
+
+    report = inspect_session(s, decode=not no_decode, progress=progress)
+    for title, lines in report.sections:
+        if len(lines) == 1:
+            click.echo(f"{title + ':':<13}{lines[0]}")
+            continue
+        click.echo(f"{title}:")
+        for line in lines:
+            click.echo(f"  {line}")
+    if report.problems:
+        click.echo(f"problems ({len(report.problems)}):")
+        for p in report.problems:
+            click.echo(f"  - {p}")
+        raise SystemExit(1)
+    click.echo("problems:    none")
+
+
+class _ProgressIter:
+    """A click progress bar on stderr around the frame iterator."""
+
+    def __init__(self, frames, n):
+        self.frames, self.n = frames, n
+
+    def __iter__(self):
+        with click.progressbar(self.frames, length=self.n, label="decoding frames",
+                               file=sys.stderr) as bar:
+            yield from bar
