@@ -1,0 +1,62 @@
+"""``scara-view calibrate``: camera intrinsics and the marker-plane homography from the photos."""
+
+from __future__ import annotations
+
+import click
+
+from .main import UserError, friendly_errors
+
+
+def _rerun_output_options(fn):
+    from ..rerun_log.sinks import output_options
+
+    return output_options(fn)
+
+
+@click.command("calibrate")
+@click.argument("session", type=click.Path(exists=True, file_okay=False))
+@click.option("--force", is_flag=True,
+              help="Replace existing calibration/camera.yaml and plane.yaml.")
+@click.option("--keep-outliers", is_flag=True,
+              help="Keep intrinsics photos whose RMS is far above the rest (still reported).")
+@click.option("--no-log", is_flag=True, help="Do not write a Rerun recording.")
+@click.option("--quiet", "-q", is_flag=True, help="Print only the result, not each photo.")
+@_rerun_output_options
+@friendly_errors
+def calibrate(session, force, keep_outliers, no_log, quiet, output):
+    """Calibrate SESSION's camera (calibration/intrinsics/*) and marker plane (calibration/plane.*).
+
+    Writes calibration/camera.yaml and calibration/plane.yaml as the manifest's
+    [calibration.intrinsics] and [calibration.plane] describe the targets.
+    Either part may be missing: the other is done alone (the plane step then
+    uses the existing camera.yaml). The recording (photos, corners, residuals,
+    undistorted views, the plane grid) goes to SESSION-calibrate.rrd next to
+    the session unless --save/--spawn/--connect/--serve say otherwise.
+
+    \b
+    Examples:
+      scara-view calibrate sessions/demo
+      scara-view calibrate sessions/demo --force --spawn
+    """
+    from pathlib import Path
+
+    from ..calibration.run import calibrate_session, format_report
+    from ..session import Session
+
+    sess = Session(session)
+    progress = None if quiet else (lambda msg: click.echo(f"  {msg}"))
+    run = calibrate_session(sess, force=force, keep_outliers=keep_outliers, progress=progress)
+    click.echo(format_report(run))
+    if no_log:
+        return
+    from ..calibration.log import blueprint, log_calibration
+    from ..rerun_log.sinks import open_recording
+
+    root = Path(sess.root).resolve()
+    default = root.parent / f"{root.name}-calibrate.rrd"
+    try:
+        with open_recording(output, recording_name=f"{sess.name} (calibrate)",
+                            default_path=default, blueprint=blueprint(run)) as rec:
+            log_calibration(rec, run)
+    except OSError as e:
+        raise UserError(f"cannot write the recording: {e}") from None
