@@ -13,9 +13,10 @@ with ``cv2.fisheye.calibrate`` (Kannala-Brandt, flags
 
 Robustness, in this order:
 
-1. single corners whose residual is far off the rest (``> max(1 px, 5 sigma)``,
-   ``sigma = 1.4826 MAD`` of all residual lengths) are dropped and the fit repeated,
-   so one bad corner does not cost its view;
+1. single corners whose residual is far off the rest (``> max(1 px, median +
+   5 sigma)``, ``sigma = 1.4826 MAD`` of all residual lengths) are dropped, the
+   worst of each view at a time, and the fit repeated, so one bad corner does
+   not cost its view;
 2. views whose RMS is far above the rest are outliers: ``rms_i > max(median +
    5 sigma, 2 median, 0.3 px)`` with ``sigma = 1.4826 MAD`` over views. They
    are dropped and the fit repeated (up to three rounds), unless
@@ -329,16 +330,21 @@ def calibrate_intrinsics(views, model: str, image_size, *, keep_outliers: bool =
         return cam, res
 
     cam, res = run()
-    # 1. single corners far off
-    lengths = np.concatenate([np.linalg.norm(res[i][0], axis=1) for i in res])
-    limit = max(1.0, float(np.median(lengths)) + 5 * _robust_sigma(lengths))
+    # 1. single corners far off: the worst of a view at a time, then refit
     dropped = 0
-    for i in res:
-        bad = np.linalg.norm(res[i][0], axis=1) > limit
-        if bad.any() and (~bad).sum() >= 6:
-            masks[i] &= ~bad
-            dropped += int(bad.sum())
-    if dropped:
+    for _ in range(5):
+        lengths = np.concatenate([np.linalg.norm(res[i][0][masks[i]], axis=1) for i in res])
+        limit = max(1.0, float(np.median(lengths)) + 5 * _robust_sigma(lengths))
+        n0 = dropped
+        for i in res:
+            r = np.linalg.norm(res[i][0], axis=1)
+            r[~masks[i]] = 0
+            worst = int(np.argmax(r))
+            if r[worst] > limit and masks[i].sum() > 6:
+                masks[i][worst] = False
+                dropped += 1
+        if dropped == n0:
+            break
         cam, res = run()
     # 2. outlier views
     reasons = {}
