@@ -79,8 +79,8 @@ def test_adjacent_frames_merge_and_the_most_telling_cause_wins():
     g1, g2 = trace_gaps(tr)
     assert (g1.first, g1.last, g1.length) == (1, 3, 3)
     assert g1.cause == "outside view"
-    assert list(g1.causes) == ["outside view", "rejected size/shape", "colour test failed"]
-    assert g1.causes["outside view"] == 2 and g1.causes["rejected size/shape"] == 1
+    # each frame counted once, under its most telling cause (frame 2's elbow colour failure is not)
+    assert g1.causes == {"outside view": 2, "rejected size/shape": 1}
     assert g1.missing == ("elbow", "tip") and g1.predicted == 1
     assert (g1.t_first, g1.t_last) == (0.5, 1.5)
     assert (g2.first, g2.last, g2.cause, g2.missing) == (5, 5, "colour test failed", ("elbow",))
@@ -106,7 +106,7 @@ def test_encoders_out_of_view_make_the_cause_outside_view():
     view[2, 2] = False  # the encoders put the tip out of the image in frame 2
     (g,) = trace_gaps(trace(rows), in_view=view, in_view_markers=["base", "elbow", "tip"])
     assert g.cause == "outside view" and g.out_of_view == ("tip",)
-    assert g.causes == {"outside view": 1, "colour test failed": 2}
+    assert g.causes == {"outside view": 1, "colour test failed": 1}
     (g,) = trace_gaps(trace(rows))  # without the encoders it is a colour failure
     assert g.cause == "colour test failed" and g.out_of_view == ()
 

@@ -151,3 +151,15 @@ def test_every_format_is_produced(rows, fmt):
 def test_an_unknown_format_names_the_valid_ones(rows):
     with pytest.raises(ValueError, match="text, markdown, csv, json"):
         format_report(rows, "html")
+
+
+def test_gap_frames_by_cause_count_each_frame_once():
+    status = ["measured"] + ["none"] * 6 + ["measured"]
+    reasons = {i: {"elbow": "rejected-geometry: 1 candidate(s), none at the right distance"}
+               for i in range(1, 7)}
+    reasons[3]["tip"] = "outside-view: predicted at (-40, 100)"
+    r = make_row("s", "p", np.zeros((8, 2)), status, reasons)
+    (g,) = r.gaps
+    assert g.cause == "outside view" and g.length == 6
+    assert r.frames_by_cause() == {"outside view": 1, "rejected by geometry": 5}
+    assert "outside view 1, rejected by geometry 5" in format_text([r])

@@ -15,6 +15,10 @@ priority order (`CAUSES`)::
     not annotated         not-annotated
     unknown               anything else
 
+Each frame of a gap is also counted under its own most telling cause
+(`Gap.causes`): a long gap whose cause is ``outside view`` may be mostly
+frames where the marker was in view but rejected, and the counts show it.
+
 A frame's causes come from the reasons of its markers that are not measured
 (`reason_cause`), plus ``outside view`` when the encoders' markers are out of
 view (`encoder_visibility`). The reasons are ``code: detail`` strings, and a
@@ -155,7 +159,9 @@ class Gap:
     cause : str
         The most telling of its frames' causes (one of `CAUSES`).
     causes : dict of str to int
-        Frames per cause, most telling first (a frame may count for several).
+        Frames per cause, most telling first; each frame counts once, for
+        the most telling of its own causes (`frame_causes`), so the counts
+        add up to `length`.
     missing : tuple of str
         Markers not measured in at least one of its frames.
     out_of_view : tuple of str
@@ -291,9 +297,8 @@ def find_gaps(frames, status, marker_status: Mapping[str, Sequence[str]],
         while j + 1 < len(status) and status[j + 1] != "measured":
             j += 1
         counts: dict[str, int] = {}
-        for cs in causes[i:j + 1]:
-            for c in cs:
-                counts[c] = counts.get(c, 0) + 1
+        for cs in causes[i:j + 1]:  # each frame once, by its most telling cause
+            counts[cs[0]] = counts.get(cs[0], 0) + 1
         order = sorted(counts, key=lambda c: _RANK.get(c, len(CAUSES)))
         missing = tuple(m for m in marker_status
                         if any(s != "measured" for s in marker_status[m][i:j + 1]))

@@ -73,10 +73,10 @@ class ReportRow:
         return sum(g.length for g in self.gaps)
 
     def frames_by_cause(self) -> dict[str, int]:
-        """Frames in gaps, by the gap's cause, most telling cause first."""
+        """Frames in gaps by each frame's most telling cause (`Gap.causes`), most telling first."""
         out: dict[str, int] = {}
         for c in CAUSES:
-            n = sum(g.length for g in self.gaps if g.cause == c)
+            n = sum(g.causes.get(c, 0) for g in self.gaps)
             if n:
                 out[c] = n
         return out
@@ -194,7 +194,8 @@ def _cell(value, fmt: str) -> str:
         return f"{100 * value:.1f}%"
     if fmt == "d":
         return str(int(value))
-    return format(float(value), fmt)
+    text = format(float(value), fmt)
+    return text[1:] if text.startswith("-") and float(text) == 0 else text  # no "-0.00"
 
 
 def _plain(value):
