@@ -75,6 +75,20 @@ def test_marker_centroids_full_size():
     assert check_centroids(scene, poses, tol_px=3.0, rates=(0.05, -0.05)) >= 5
 
 
+def test_table_and_links_are_outside_the_marker_ranges(scene):
+    for k, q in enumerate([(0.0, 0.0), (0.5, -1.2), (-0.7, 1.4)]):
+        image, truth = scene.render_frame(q, t=30.0 * k, joint_rates=(0.05, 0.05))
+        image = jpeg(image)
+        for colour, names in (("green", ("base", "elbow")), ("red", ("tip",))):
+            m = colour_mask(image, colour) > 0
+            v, u = np.mgrid[0:m.shape[0], 0:m.shape[1]]
+            near = np.zeros_like(m)
+            for n in names:
+                r = truth[f"radius_px_{n}"] + 3
+                near |= np.hypot(u - truth[f"u_{n}"], v - truth[f"v_{n}"]) <= r
+            assert (m & ~near).sum() == 0, (q, colour)
+
+
 def test_tip_out_of_view_at_90_degrees(scene):
     for j1 in (np.pi / 2, -np.pi / 2):
         image, truth = scene.render_frame((j1, 0.0))

@@ -255,7 +255,7 @@ def _grey_room(size) -> np.ndarray:
 
 
 def intrinsics_poses(camera: CameraModel, target: TargetSpec, n: int, rng: np.random.Generator,
-                     min_visible: float = 0.45) -> list[tuple[np.ndarray, np.ndarray]]:
+                     min_visible: float = 0.6) -> list[tuple[np.ndarray, np.ndarray]]:
     """Varied board poses whose views together cover the image, edges included.
 
     The board centre is put on the ray of a target pixel (a 3x3 grid, the
@@ -277,8 +277,8 @@ def intrinsics_poses(camera: CameraModel, target: TargetSpec, n: int, rng: np.ra
     f = float(camera.K[0, 0])
     anchors = [(0.5, 0.5)]
     anchors += [(a, b) for b in (0.2, 0.5, 0.8) for a in (0.2, 0.5, 0.8) if (a, b) != (0.5, 0.5)]
-    anchors += [(0.1, 0.1), (0.9, 0.1), (0.1, 0.9), (0.9, 0.9), (0.08, 0.5), (0.92, 0.5),
-                (0.5, 0.08), (0.5, 0.92)]
+    anchors += [(0.14, 0.14), (0.86, 0.14), (0.14, 0.86), (0.86, 0.86), (0.12, 0.5), (0.88, 0.5),
+                (0.5, 0.12), (0.5, 0.88)]
     poses: list[tuple[np.ndarray, np.ndarray]] = []
     tries = 0
     k = 0
@@ -292,8 +292,10 @@ def intrinsics_poses(camera: CameraModel, target: TargetSpec, n: int, rng: np.ra
         xy = camera.pixel_to_normalized(uv)[0]
         d = np.array([xy[0], xy[1], 1.0])
         d /= np.linalg.norm(d)
-        # Board spans 30-55% of the image width at the centre.
-        frac = rng.uniform(0.30, 0.55)
+        # Board spans 30-55% of the image width at the centre, less near the edges so
+        # that it fits into the corners of the image.
+        edge = max(abs(a - 0.5), abs(b - 0.5)) > 0.3
+        frac = rng.uniform(0.24, 0.36) if edge else rng.uniform(0.30, 0.55)
         dist = f * size_mm / (frac * w)
         zb = d
         xb = np.array([1.0, 0.0, 0.0]) - d[0] * d

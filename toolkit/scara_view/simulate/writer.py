@@ -41,7 +41,7 @@ from .trajectories import Motion, encoder_samples, experiment_poses, frame_times
 #: HSV ranges written to the manifest; `tests/simulate` checks they hold the rendered paint.
 HSV_RANGES = {
     "green": [[[40, 70, 45], [85, 255, 255]]],
-    "red": [[[0, 90, 50], [10, 255, 255]], [[170, 90, 50], [179, 255, 255]]],
+    "red": [[[0, 100, 50], [7, 255, 255]], [[168, 100, 50], [179, 255, 255]]],
 }
 COUNTS_PER_REV = (2000, 2000)
 ENCODER_HZ = 20.0
