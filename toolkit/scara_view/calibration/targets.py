@@ -9,10 +9,11 @@ Two kinds of target (``[calibration.intrinsics]`` / ``[calibration.plane]``):
   outer corner is the origin, corner id 0 lies at ``(square, square)``.
   ``detectBoard`` without intrinsics interpolates the corners from the
   markers by a local homography that ignores lens distortion; the corners are
-  then snapped to the true saddle points with ``cv2.cornerSubPix`` in a window
-  that stays inside the white margin around the markers.
+  then snapped to the true saddle points with ``cv2.cornerSubPix`` in a
+  window per corner that stays inside the white margin around the markers.
 * ``chessboard`` -- ``cv2.findChessboardCornersSB`` (``CALIB_CB_EXHAUSTIVE |
-  CALIB_CB_ACCURACY``, already sub-pixel) with ``squares - 1`` inner corners;
+  CALIB_CB_ACCURACY``) with ``squares - 1`` inner corners, then
+  ``cv2.cornerSubPix`` per corner in a window sized by its neighbours;
   inner corner 0 at ``(0, 0)``, x along its row, y along its column. A
   chessboard looks the same after a half turn: `orient_chessboard` picks the
   ordering whose corner 0 is nearest a hint pixel.
@@ -160,8 +161,30 @@ def _detect_chessboard(gray, spec, min_corners) -> TargetDetection:
     if not found or corners is None:
         return _empty(f"{NOT_FOUND} (no {cols}x{rows} inner-corner chessboard)")
     img = np.asarray(corners, np.float64).reshape(-1, 2)
+    # The SB detector's corners are biased by a few tenths of a pixel where the
+    # board is foreshortened; the saddle-point fit in a window inside the
+    # neighbouring squares removes most of it.
+    img = refine_corners(gray, img, chessboard_windows(img, cols, rows))
     obj = board_corners(spec)
     return _check(obj, img, np.arange(len(img)), spec, min_corners)
+
+
+def chessboard_windows(image_points, cols: int, rows: int) -> np.ndarray:
+    """Half-size (px) of the ``cornerSubPix`` window of each chessboard corner.
+
+    ``floor(0.45 d)`` clipped to 2-12 px, ``d`` the distance in the image to the
+    nearest neighbouring corner along a row or a column: the window then only
+    sees the four squares that meet at the corner.
+    """
+    g = np.asarray(image_points, np.float64).reshape(rows, cols, 2)
+    d = np.full((rows, cols), np.inf)
+    dx = np.linalg.norm(np.diff(g, axis=1), axis=2)
+    dy = np.linalg.norm(np.diff(g, axis=0), axis=2)
+    d[:, :-1] = np.minimum(d[:, :-1], dx)
+    d[:, 1:] = np.minimum(d[:, 1:], dx)
+    d[:-1, :] = np.minimum(d[:-1, :], dy)
+    d[1:, :] = np.minimum(d[1:, :], dy)
+    return np.clip(np.floor(0.45 * d), 2, 12).astype(int).ravel()
 
 
 def subpix_windows(image_points: np.ndarray, marker_corners: np.ndarray) -> np.ndarray:
