@@ -163,3 +163,9 @@ def test_gap_frames_by_cause_count_each_frame_once():
     assert g.cause == "outside view" and g.length == 6
     assert r.frames_by_cause() == {"outside view": 1, "rejected by geometry": 5}
     assert "outside view 1, rejected by geometry 5" in format_text([r])
+
+
+def test_a_one_frame_gap_reads_frame_n():
+    status = ["measured", "predicted", "measured"]
+    r = make_row("s", "p", np.zeros((3, 2)), status, {1: {"tip": "jump-too-large: 9 sigma > gate 5"}})
+    assert "  frame 1: rejected by tracker; missing tip" in format_text([r])

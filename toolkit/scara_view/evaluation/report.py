@@ -251,7 +251,8 @@ def _gap_lines(r: ReportRow, max_gaps: int | None) -> list[str]:
         if len(g.causes) > 1:
             extra.append("frames by cause: " + ", ".join(f"{c} {n}" for c, n in g.causes.items()))
         detail = "; ".join(e for e in extra if e)
-        lines.append(f"frames {g.frames_text} ({g.length}): {g.cause}" + (f"; {detail}" if detail else ""))
+        which = f"frame {g.first}" if g.first == g.last else f"frames {g.frames_text} ({g.length})"
+        lines.append(f"{which}: {g.cause}" + (f"; {detail}" if detail else ""))
     if max_gaps is not None and len(r.gaps) > max_gaps:
         lines.append(f"... and {len(r.gaps) - max_gaps} more (see --format json)")
     return lines
