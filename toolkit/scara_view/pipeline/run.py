@@ -91,7 +91,7 @@ class Pipeline:
         # Search windows are at least a few marker sizes and at most half the frame.
         w, h = self.image_size
         self._min_radius = 0.03 * max(w, h)
-        self._max_radius = 0.5 * max(w, h)
+        self._window_radius = 0.08 * max(w, h)
 
     # -- base ---------------------------------------------------------------
     def _base_world(self) -> np.ndarray:
@@ -121,34 +121,37 @@ class Pipeline:
             post = self.tracker.update(obs)
             return self._finish(frame, prior, obs, post, events=[f"frame skipped: {frame.error}"])
 
+        # Once locked, search a window around the prediction: its radius follows the
+        # prediction's spread but stays small, since a coasting constant-velocity
+        # prediction is within tens of pixels on smooth motion. What is not found
+        # there (or is turned away by the geometry) is searched over the whole frame.
         hints = {}
         for m in self.tracked:
             p = prior.get(m)
             if p is not None and p.status != LOST and np.all(np.isfinite(p.uv)):
-                r = np.clip(self.search_sigmas * _sigma(p.cov), self._min_radius, self._max_radius)
+                r = np.clip(self.search_sigmas * _sigma(p.cov), self._min_radius, self._window_radius)
                 hints[m] = SearchHint(np.asarray(p.uv, dtype=np.float64), float(r))
         wanted = list(self.tracked)
         if need_base and base_name not in wanted:
             wanted.insert(0, base_name)
             bp = self._base_pixel()
             if bp is not None and np.all(np.isfinite(bp)):
-                hints[base_name] = SearchHint(np.asarray(bp), 4 * self._min_radius)
-        obs = self.detector.detect(frame, hints, wanted)
-        # A marker that was not where the tracker said: search the whole frame.
+                hints[base_name] = SearchHint(np.asarray(bp), self._window_radius)
+        raw = self.detector.detect(frame, hints, wanted)
+        obs = self._associate(dict(raw), prior)
         retry = [m for m in wanted if m in hints and not obs[m].found]
         if retry:
             again = self.detector.detect(frame, None, retry)
             for m in retry:
-                if again[m].found:
-                    obs[m] = again[m]
-                elif hints[m] is not None and self.camera is not None and not self.camera.in_view(
-                        hints[m].uv)[0]:
-                    obs[m] = MarkerObservation.miss(
+                if again[m].found or again[m].candidates.size:
+                    raw[m] = again[m]
+                elif self.camera is not None and not self.camera.in_view(hints[m].uv)[0]:
+                    raw[m] = MarkerObservation.miss(
                         m, f"{OUTSIDE_VIEW}: predicted at ({hints[m].uv[0]:.0f}, "
                            f"{hints[m].uv[1]:.0f}), outside the image", **again[m].extra)
                 else:
-                    obs[m] = again[m]
-        obs = self._associate(obs, prior, need_base)
+                    raw[m] = again[m]
+            obs = self._associate(dict(raw), prior)
         post = self.tracker.update({m: obs[m] for m in self.tracked})
         if need_base and base_name not in self.tracked:
             b = obs[base_name]
@@ -161,7 +164,7 @@ class Pipeline:
                 self._base_n += 1
         return self._finish(frame, prior, obs, post)
 
-    def _associate(self, obs, prior, need_base):
+    def _associate(self, obs, prior):
         names = self.roles
         base_name, elbow_name, tip_name = names["base"], names["elbow"], names["tip"]
         cam, plane = self.camera, self.plane

@@ -1,0 +1,87 @@
+"""Replay speed at 1920x1440: each pipeline with and without logging, beside bare JPEG decoding.
+
+    python benchmarks/bench_replay.py [--session DIR] [--repeat 3]
+
+All numbers come from the same run on the same frames, so the ratio to the
+decode rate is what to compare across machines. The target: the default
+pipeline with its default logging runs at no less than half the speed of bare
+JPEG decoding (detection, tracking, geometry, undistortion and logging cost
+no more than the decode itself).
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import rerun as rr
+from common import simulated_session
+
+from scara_view.pipeline.replay import build_pipelines, replay
+from scara_view.pipeline.spec import parse_pipeline
+from scara_view.rerun_log.frames import ReplayLogger
+from scara_view.session import Session
+
+PIPELINES = ["default", "paper-kf", "paper-pf", "blob+kalman", "annotations+none"]
+
+
+def bare_decode(session: Session) -> float:
+    t0 = time.perf_counter()
+    n = 0
+    for name in session.files:
+        data = (session.root / "frames" / name).read_bytes()
+        img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+        assert img is not None
+        n += 1
+    return n / (time.perf_counter() - t0)
+
+
+def run(session: Session, text: str, log: bool, tmp: Path) -> float:
+    spec = parse_pipeline(text)
+    pipes = build_pipelines(session, [spec])
+    consumers = []
+    rec = None
+    if log:
+        rec = rr.RecordingStream("scara-view-bench")
+        rec.save(tmp / f"{spec.key}.rrd")
+        logger = ReplayLogger(rec, session.manifest, [spec.key], camera=session.camera,
+                              plane=session.plane)
+        logger.log_static()
+        consumers.append(logger.log_frame)
+    t0 = time.perf_counter()
+    replay(session, pipes, consumers=consumers)
+    if rec is not None:
+        rec.flush()
+    dt = time.perf_counter() - t0
+    if rec is not None:
+        rec.disconnect()
+    return len(session) / dt
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--session", type=Path, help="a session with camera.yaml and plane.yaml "
+                    "(default: a simulated 1920x1440 wander session, cached)")
+    ap.add_argument("--repeat", type=int, default=3, help="runs per measurement; the best is kept")
+    ap.add_argument("--pipelines", nargs="*", default=PIPELINES)
+    a = ap.parse_args()
+    session = Session(a.session or simulated_session())
+    w, h = session.image_size
+    print(f"session {session.root}: {len(session)} frames, {w}x{h}")
+    decode = max(bare_decode(session) for _ in range(a.repeat))
+    print("\n| what | frames/s | share of decode rate |\n|---|---|---|")
+    print(f"| bare JPEG decode | {decode:.1f} | 100 % |")
+    with tempfile.TemporaryDirectory() as d:
+        for text in a.pipelines:
+            for log in (False, True):
+                fps = max(run(session, text, log, Path(d)) for _ in range(a.repeat))
+                what = f"{text}, {'with' if log else 'no'} logging"
+                print(f"| {what} | {fps:.1f} | {100 * fps / decode:.0f} % |", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,49 @@
+"""Shared set-up of the benchmarks: a simulated 1920x1440 session, made once and cached."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+CACHE = Path(os.environ.get("SCARA_VIEW_BENCH_CACHE", Path.home() / ".cache" / "scara-view-bench"))
+
+
+def simulated_session(experiment: str = "wander", frames: int = 40, size: str = "1920x1440",
+                      seed: int = 7) -> Path:
+    """A simulated session with its true calibration, rendered once per parameters."""
+    out = CACHE / f"{experiment}-{frames}-{size}-{seed}"
+    if (out / "session.toml").is_file():
+        return out
+    if out.exists():
+        shutil.rmtree(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    subprocess.run([sys.executable, "-m", "scara_view", "simulate", str(out),
+                    "--experiment", experiment, "--frames", str(frames), "--size", size,
+                    "--seed", str(seed), "--calibration", "truth"], check=True)
+    return out
+
+
+def cycled_session(source: Path, n_frames: int, dest: Path) -> Path:
+    """A session of `n_frames` frames made by hard-linking `source`'s frames cyclically.
+
+    Memory growth does not depend on what the frames show, so a long session
+    need not be rendered frame by frame.
+    """
+    if dest.exists():
+        shutil.rmtree(dest)
+    (dest / "frames").mkdir(parents=True)
+    shutil.copy(source / "session.toml", dest / "session.toml")
+    shutil.copytree(source / "calibration", dest / "calibration",
+                    ignore=shutil.ignore_patterns("intrinsics", "plane.*"))
+    files = sorted((source / "frames").iterdir())
+    lines = ["file,t"]
+    for i in range(n_frames):
+        src = files[i % len(files)]
+        name = f"frame_{i:05d}{src.suffix}"
+        os.link(src, dest / "frames" / name)
+        lines.append(f"{name},{2.0 * i}")
+    (dest / "frames.csv").write_text("\n".join(lines) + "\n")
+    return dest
