@@ -186,3 +186,18 @@ def test_paper_min_area_rejects_small_markers(markers):
     assert ContourDetector(markers, (1920, 1440)).detect(frame)["elbow"].found
     o = ContourDetector(markers, (1920, 1440), min_area=900).detect(frame)["elbow"]
     assert o.reason_code == "rejected-size"
+
+
+def test_blob_outside_fisheye_circle_is_dropped(markers):
+    from scara_view.geometry.camera import CameraModel
+
+    cam = CameraModel("fisheye", np.array([[120.0, 0, 320], [0, 120.0, 240], [0, 0, 1]]),
+                      np.zeros(4), SIZE)
+    assert cam.valid_mask_radius() < 300
+    img = render_frame(SIZE, [Sphere((320.0, 240.0), 15, GREEN_BGR),
+                              Sphere((30.0, 30.0), 15, GREEN_BGR)])
+    det = ContourDetector(markers, SIZE, cam, diameter_px=(10, 80))
+    o = det.detect(as_frame(img))["elbow"]
+    assert len(o.candidates) == 1 and np.hypot(*(o.uv - (320, 240))) < 0.5
+    corner = det.detect(as_frame(img), {"elbow": SearchHint(np.array([30.0, 30.0]), 20.0)})
+    assert corner["elbow"].reason_code == "outside-view"

@@ -145,7 +145,7 @@ class BlobDetector(Detector):
         got, why = find_candidates(
             cache.hsv(sub), spec.hsv_ranges, sub.offset, diameter_px=self.diameter_px,
             min_area=self.min_area, min_circularity=self.min_circularity, centre=self.centre,
-            image=image, interior_edges=sub.interior_edges((w, h)))
+            image=image, interior_edges=sub.interior_edges((w, h)), camera=self.camera)
         got = [c for c in got if np.hypot(u - c.uv[0], v - c.uv[1]) <= max(radius, c.radius)]
         if not got and not why:
             why = f"{REJECTED_SIZE}: no marker-sized blob at ({u:.0f}, {v:.0f})"

@@ -122,25 +122,106 @@ def fit_circle_robust(points, inside_tol: float = 1.0, outside_tol: float = 3.0,
     return c, R, rms, kept
 
 
+def circle_through(p1, p2, p3):
+    """Centres ``(K, 2)`` and radii ``(K,)`` of the circles through point triples ``(K, 2)`` each.
+
+    Collinear triples give NaN.
+    """
+    ax, ay = p1[:, 0], p1[:, 1]
+    bx, by = p2[:, 0], p2[:, 1]
+    cx, cy = p3[:, 0], p3[:, 1]
+    d = 2 * (ax * (by - cy) + bx * (cy - ay) + cx * (ay - by))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a2, b2, c2 = ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy
+        ux = (a2 * (by - cy) + b2 * (cy - ay) + c2 * (ay - by)) / d
+        uy = (a2 * (cx - bx) + b2 * (ax - cx) + c2 * (bx - ax)) / d
+    centres = np.column_stack([ux, uy])
+    radii = np.hypot(ax - ux, ay - uy)
+    bad = np.abs(d) < 1e-9
+    centres[bad] = np.nan
+    radii[bad] = np.nan
+    return centres, radii
+
+
+def fit_circle_consensus(points, tol: float = 0.5, n_random: int = 40, seed: int = 0
+                         ) -> tuple[np.ndarray, float, float, np.ndarray]:
+    """Circle fit by consensus (RANSAC): the circle most points lie on, within `tol`.
+
+    Candidate circles pass through point triples: every triple of points a
+    third of the list apart (edge points ordered around the blob, so these
+    triples span it) plus `n_random` random triples (fixed `seed`: the fit is
+    deterministic). The candidate with the most points within `tol` pixels
+    wins; `fit_circle` is then run on those points, and once more on the
+    points within ``max(tol, 2.5 rms)`` of that. Unlike trimming from a least-
+    squares start, this ignores an arc of consistently wrong edge points (a
+    limb lost against a dark object behind it) even when it is a quarter of
+    the outline.
+
+    Returns
+    -------
+    centre, radius, rms, kept
+        As `fit_circle_robust`.
+    """
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    n = len(p)
+    if n < 6:
+        c, r, rms = fit_circle(p)
+        return c, r, rms, np.ones(n, bool)
+    third = n // 3
+    i = np.arange(third)
+    idx = [np.column_stack([i, i + third, i + 2 * third])]
+    rng = np.random.default_rng(seed)
+    idx.append(np.sort(rng.random((n_random, n)).argsort(axis=1)[:, :3], axis=1))
+    idx = np.concatenate(idx)
+    centres, radii = circle_through(p[idx[:, 0]], p[idx[:, 1]], p[idx[:, 2]])
+    good = np.isfinite(radii)
+    centres, radii = centres[good], radii[good]
+    res = np.abs(np.hypot(p[None, :, 0] - centres[:, None, 0],
+                          p[None, :, 1] - centres[:, None, 1]) - radii[:, None])
+    votes = (res <= tol).sum(axis=1)
+    best = int(np.argmax(votes))
+    kept = res[best] <= tol
+    if kept.sum() < 3:
+        c, r, rms = fit_circle(p)
+        return c, r, rms, np.ones(n, bool)
+    c, r, rms = fit_circle(p[kept])
+    kept = np.abs(np.hypot(*(p - c).T) - r) <= max(tol, 2.5 * rms)
+    c, r, rms = fit_circle(p[kept])
+    return c, r, rms, kept
+
+
 def limb_points(image: np.ndarray, centre, radius: float, n_rays: int = 48,
-                band: float | None = None, step: float = 0.5, min_contrast: float = 12.0
-                ) -> np.ndarray:
+                band: float | None = None, step: float = 0.5, min_contrast: float = 12.0,
+                edge: str = "gradient") -> np.ndarray:
     """Sub-pixel points on a round blob's edge, from the image colours.
 
     Along each of `n_rays` rays from `centre`, the colour profile ``p(r)`` is
     sampled (bilinear) across the rough edge at `radius`. The blob's own
-    colour ``M`` is the mean of the profile ``band`` to ``2 band`` pixels
-    inside the edge, the background's ``B`` as far outside; an edge pixel is a
-    mix ``p = a M + (1 - a) B``, so
+    colour ``M(r)`` is a straight line fitted to the profile ``band`` to
+    ``2 band`` pixels inside the edge and extrapolated across it (a shaded
+    sphere darkens towards its limb), the background's ``B(r)`` the same from
+    outside. The edge on the ray is then, by `edge`:
 
-        a(r) = (p(r) - B) . (M - B) / |M - B|^2
+    ``gradient`` (default)
+        where the profile, projected on the colour axis from ``M`` to ``B``
+        at the rough edge, changes fastest: the inflection of the blurred
+        step (parabolic sub-sample peak).
+    ``distance``
+        where the colour distance from the marker, ``|p(r) - M(r)|``, rises
+        fastest; it ignores what lies beyond the edge (a black link in front
+        of a bright table) but is noisier under JPEG.
+    ``mix``
+        where the pixel is half marker, half background: an edge pixel is
+        ``p = a M + (1 - a) B``, so ``a(r) = (p - B) . (M - B) / |M - B|^2``
+        crosses 1/2 (linear interpolation between samples).
 
-    and the edge is where ``a`` crosses 1/2 (linear interpolation between
-    samples). That point does not move with the blob's brightness: a
-    threshold on a dark side, or on JPEG's blurred chroma, sits further in
-    than on a lit side, this does not. Rays with too little contrast
-    (``|M - B| < min_contrast``), leaving the image, or without a clean
-    crossing are dropped.
+    Neither moves with the blob's brightness: a threshold on a dark side, or
+    on JPEG's blurred chroma, sits further in than on a lit side; these do
+    not. On rendered spheres (JPEG 70-85) ``gradient`` had the smallest
+    errors (mean 0.06-0.09 px, ``distance`` 0.13-0.16, ``mix`` 0.07-0.12 with
+    a worse worst case: a highlight near the edge of a small sphere); on the
+    simulator's frames all three are alike. Rays with too little contrast (``|M - B| < min_contrast``),
+    leaving the image, or without a clean edge are dropped.
 
     Parameters
     ----------
@@ -158,6 +239,8 @@ def limb_points(image: np.ndarray, centre, radius: float, n_rays: int = 48,
         Sample spacing along a ray, pixels.
     min_contrast : float
         Smallest ``|M - B|`` in grey levels for a ray to count.
+    edge : {'gradient', 'distance', 'mix'}
+        Edge criterion (above).
 
     Returns
     -------
@@ -187,24 +270,96 @@ def limb_points(image: np.ndarray, centre, radius: float, n_rays: int = 48,
     outer = (r >= radius + band) & (r <= radius + reach)
     if not inner.any() or not outer.any():
         return np.empty((0, 2))
-    M = prof[:, inner].mean(axis=1)
-    B = prof[:, outer].mean(axis=1)
+    M = _linear_extrapolation(r, prof, inner)   # (n_rays, len(r), C)
+    B = _linear_extrapolation(r, prof, outer)
     d = M - B
-    dd = (d * d).sum(axis=1)
-    ok = inside_img & (np.sqrt(dd) >= min_contrast)
-    a = ((prof - B[:, None, :]) * d[:, None, :]).sum(axis=2) / np.maximum(dd, 1e-9)[:, None]
-    # The last sample from the inside where a >= 1/2, followed by one below.
-    above = a >= 0.5
-    cross = above[:, :-1] & ~above[:, 1:]
-    mid = (r[:-1] >= radius - band) & (r[1:] <= radius + band)
-    cross &= mid[None, :]
-    has = cross.any(axis=1)
-    # A clean edge crosses once within the band.
-    ok &= has & (cross.sum(axis=1) == 1)
-    k = np.argmax(cross, axis=1)
+    dd = (d * d).sum(axis=2)
+    at_edge = int(np.clip(np.searchsorted(r, radius), 0, len(r) - 1))
+    ok = inside_img & (np.sqrt(dd[:, at_edge]) >= min_contrast)
     rows = np.arange(n_rays)
-    a0, a1 = a[rows, k], a[rows, k + 1]
-    t = np.clip((a0 - 0.5) / np.maximum(a0 - a1, 1e-9), 0.0, 1.0)
-    re = r[k] + t * step
+    mid = (r >= radius - band) & (r <= radius + band)
+    if edge in ("gradient", "distance"):
+        if edge == "distance":
+            # Colour distance from the marker's own colour.
+            e = np.sqrt(((prof - M) ** 2).sum(axis=2))
+        else:
+            # Position along the marker-to-background colour axis.
+            e = -(prof * d[:, at_edge:at_edge + 1, :]).sum(axis=2) / np.sqrt(
+                np.maximum(dd[:, at_edge:at_edge + 1], 1e-9))
+        g = np.gradient(e, step, axis=1)
+        g[:, ~mid] = -np.inf
+        k = np.clip(np.argmax(g, axis=1), 1, len(r) - 2)
+        g0, g1, g2 = g[rows, k - 1], g[rows, k], g[rows, k + 1]
+        g0 = np.where(np.isfinite(g0), g0, g1)
+        g2 = np.where(np.isfinite(g2), g2, g1)
+        den = g0 - 2 * g1 + g2
+        off = np.where(den < 0, 0.5 * (g0 - g2) / np.where(den < 0, den, -1.0), 0.0)
+        re = r[k] + np.clip(off, -1.0, 1.0) * step
+        ok &= g1 > 0
+    else:
+        a = ((prof - B) * d).sum(axis=2) / np.maximum(dd, 1e-9)
+        # The last sample from the inside where a >= 1/2, followed by one below.
+        above = a >= 0.5
+        cross = above[:, :-1] & ~above[:, 1:]
+        cross &= ((r[:-1] >= radius - band) & (r[1:] <= radius + band))[None, :]
+        # A clean edge crosses once within the band.
+        ok &= cross.any(axis=1) & (cross.sum(axis=1) == 1)
+        k = np.argmax(cross, axis=1)
+        a0, a1 = a[rows, k], a[rows, k + 1]
+        t = np.clip((a0 - 0.5) / np.maximum(a0 - a1, 1e-9), 0.0, 1.0)
+        re = r[k] + t * step
     pts = c[None, :] + dirs * re[:, None]
     return pts[ok]
+
+
+def _linear_extrapolation(r, prof, sel):
+    """Per ray and channel, the least-squares line through ``prof[:, sel]`` over ``r[sel]``,
+    evaluated at every ``r``: shape of `prof`."""
+    rs = r[sel]
+    rm = rs.mean()
+    var = ((rs - rm) ** 2).sum()
+    ps = prof[:, sel, :]
+    pm = ps.mean(axis=1, keepdims=True)
+    if var <= 0:
+        return np.broadcast_to(pm, prof.shape)
+    slope = ((rs - rm)[None, :, None] * (ps - pm)).sum(axis=1, keepdims=True) / var
+    return pm + slope * (r - rm)[None, :, None]
+
+
+def sphere_centre_pixel(camera, limb_pts) -> np.ndarray | None:
+    """Pixel of a sphere's centre from points on its silhouette, through the lens model.
+
+    A sphere's silhouette is a circular cone of rays around the ray to its
+    centre, so every limb ray ``r_i`` (unit) makes the same angle with that
+    axis ``a``: ``a . r_i = cos(alpha)``. Writing ``b = a / cos(alpha)`` this
+    is linear, ``r_i . b = 1``, solved in the least-squares sense; then
+    ``a = b / |b|`` is projected back with the camera model. Off the optical
+    axis the image of a sphere is not centred on the image of its centre
+    (perspective, and the fisheye's distortion); this removes that offset,
+    which the circle fit alone keeps (0.1-0.3 px on the simulator's frames).
+
+    Parameters
+    ----------
+    camera : CameraModel
+    limb_pts : (N, 2) array_like
+        Raw pixels on the silhouette, N >= 3.
+
+    Returns
+    -------
+    (2,) ndarray or None
+        None when the points do not determine a cone.
+    """
+    pts = np.asarray(limb_pts, dtype=np.float64).reshape(-1, 2)
+    if len(pts) < 3:
+        return None
+    xy = camera.pixel_to_normalized(pts)
+    rays = np.column_stack([xy, np.ones(len(xy))])
+    rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+    ok = np.isfinite(rays).all(axis=1)
+    if ok.sum() < 3:
+        return None
+    b, *_ = np.linalg.lstsq(rays[ok], np.ones(int(ok.sum())), rcond=None)
+    if not np.isfinite(b).all() or b[2] <= 0:
+        return None
+    uv = camera.rays_to_pixel((b / np.linalg.norm(b))[None, :])[0]
+    return uv if np.isfinite(uv).all() else None

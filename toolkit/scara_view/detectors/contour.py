@@ -57,13 +57,14 @@ from .base import (
     MarkerObservation,
     SearchHint,
 )
-from .circle import fit_circle_robust, limb_points
+from .circle import fit_circle_consensus, fit_circle_robust, limb_points, sphere_centre_pixel
 from .colour import Window, hsv_mask, hysteresis_mask, search_window, to_hsv
 
 REFERENCE_SIZE = (1920, 1440)
 # At 1920x1440 with the project's fisheye, 25 mm spheres 300-900 mm away are
-# about 20-70 px across; the defaults leave a margin either side.
-REFERENCE_DIAMETER_PX = (14.0, 100.0)
+# about 20-70 px across (the simulator's base marker, nearest the camera, 92 px);
+# the defaults leave a margin either side.
+REFERENCE_DIAMETER_PX = (14.0, 130.0)
 CENTRE_METHODS = ("limb", "circle", "centroid", "ellipse", "enclosing")
 
 
@@ -130,24 +131,35 @@ def contour_centre(contour: np.ndarray, method: str = "circle") -> tuple[np.ndar
 
 
 def refine_limb(image: np.ndarray, uv, radius: float, rounds: int = 2,
-                min_points: int = 12) -> tuple[np.ndarray, float, int]:
-    """Refine a rough circle on the image's colours: `circle.limb_points` + robust fit.
+                min_points: int = 12, camera=None, edge: str = "gradient"
+                ) -> tuple[np.ndarray, float, int]:
+    """Refine a rough circle on the image's colours: `circle.limb_points` + consensus fit.
 
-    Returns the centre, the radius and the number of edge points used (0 when
-    there were too few and the rough circle comes back unchanged).
+    With a `camera`, the centre is then taken through the lens model from the
+    kept limb points (`circle.sphere_centre_pixel`): the image of the
+    sphere's centre rather than the centre of its image.
+
+    `edge` is `circle.limb_points`'s edge criterion. Returns the centre, the
+    radius and the number of edge points used (0 when there were too few and
+    the rough circle comes back unchanged).
     """
     c, r, used = np.asarray(uv, float), float(radius), 0
+    pts = kept = None
     for _ in range(rounds):
-        pts = limb_points(image, c, r)
-        if len(pts) < min_points:
+        found = limb_points(image, c, r, edge=edge)
+        if len(found) < min_points:
             break
-        c2, r2, _, kept = fit_circle_robust(pts, inside_tol=1.0, outside_tol=1.0)
+        c2, r2, _, k2 = fit_circle_consensus(found)
         if not np.isfinite(c2).all() or np.hypot(*(c2 - c)) > max(2.0, 0.5 * r):
             break
         moved = np.hypot(*(c2 - c))
-        c, r, used = c2, r2, int(kept.sum())
+        c, r, used, pts, kept = c2, r2, int(k2.sum()), found, k2
         if moved < 0.2:
             break
+    if camera is not None and pts is not None:
+        cone = sphere_centre_pixel(camera, pts[kept])
+        if cone is not None and np.hypot(*(cone - c)) < 0.25 * r + 1.0:
+            c = cone
     return c, r, used
 
 
@@ -189,7 +201,8 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
                     min_circularity: float = 0.7, centre: str = "limb",
                     grow=(0.7, 0.3), open_px: int = 3, close_px: int = 5,
                     image: np.ndarray | None = None,
-                    interior_edges=(False, False, False, False)) -> tuple[list[Candidate], str]:
+                    interior_edges=(False, False, False, False),
+                    camera=None) -> tuple[list[Candidate], str]:
     """Find and measure the marker-like blobs of one colour in an HSV window.
 
     Steps: `colour.hsv_mask`, `clean_mask`, external contours; each blob that
@@ -223,6 +236,8 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
         Window edges (left, top, right, bottom) inside the image
         (`Window.interior_edges`): a blob touching one continues outside the
         window, so it is not measured (its centre would be cut off).
+    camera : CameraModel, optional
+        For ``limb``: take the centre through the lens model (`refine_limb`).
 
     Returns
     -------
@@ -276,7 +291,7 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
         uv, r = contour_centre(c, "circle" if centre == "limb" else centre)
         uv = uv + off
         if centre == "limb" and image is not None:
-            uv, r, _ = refine_limb(image, uv, r)
+            uv, r, _ = refine_limb(image, uv, r, camera=camera)
         d = 2 * r
         if d < dmin:
             small += 1
@@ -354,7 +369,7 @@ class ContourDetector(Detector):
         See `Detector`.
     diameter_px : (float, float), optional
         Accepted apparent marker diameters in pixels; default
-        `default_diameter_px` (14-100 px at 1920x1440, scaled with the image).
+        `default_diameter_px` (14-130 px at 1920x1440, scaled with the image).
     min_area : float, optional
         Smallest blob area in px^2; default half the smallest disc. The paper
         used 900 px^2 at 1920x1440.
@@ -413,7 +428,7 @@ class ContourDetector(Detector):
                     min_area=self.min_area, min_circularity=self.min_circularity,
                     centre=self.centre, grow=self.grow, open_px=self.open_px,
                     close_px=self.close_px, image=frame.image,
-                    interior_edges=win.interior_edges(self.image_size))
+                    interior_edges=win.interior_edges(self.image_size), camera=self.camera)
                 cands, why = drop_out_of_view(cands, why, self.camera)
                 done[key] = (cands, why)
             cands, why = done[key]

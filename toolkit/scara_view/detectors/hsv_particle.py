@@ -203,7 +203,8 @@ class HSVParticleDetector(Detector):
             if win is None:
                 continue
             found, _ = find_candidates(to_hsv(win.crop(image)), self._spec[name].hsv_ranges,
-                                       win.offset, diameter_px=self.diameter_px, image=image)
+                                       win.offset, diameter_px=self.diameter_px, image=image,
+                                       camera=self.camera)
             near = [c for c in found if np.hypot(*(c.uv - uv)) <= max(c.radius, dmin / 2)]
             if near:
                 cands[k], radii[k] = near[0].uv, near[0].radius
