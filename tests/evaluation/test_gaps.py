@@ -6,6 +6,7 @@ from scara_view.evaluation.gaps import (
     Gap,
     encoder_visibility,
     find_gaps,
+    frame_cause,
     frame_causes,
     gap_mask,
     reason_cause,
@@ -155,3 +156,11 @@ def test_encoder_visibility_follows_the_rig():
     assert vis[2, 0]  # the base never does
     assert vis[4].all()  # not covered by the encoders: no evidence of leaving the view
     assert encoder_visibility(np.zeros((0, 2)), (350, 260), camera, plane).shape == (0, 3)
+
+
+def test_frame_cause_of_one_frame():
+    st = {"base": M, "elbow": P, "tip": L}
+    why = {"base": "", "elbow": "no-colour", "tip": "rejected-geometry: off by 40 mm"}
+    assert frame_cause("none", st, why) == "rejected by geometry"
+    assert frame_cause("none", st, why, in_view=[True, True, False]) == "outside view"
+    assert frame_cause(M, {"tip": M}, {"tip": ""}) == ""

@@ -246,6 +246,33 @@ def frame_causes(status, marker_status: Mapping[str, Sequence[str]],
     return out
 
 
+def frame_cause(status: str, marker_status: Mapping[str, str], marker_reason: Mapping[str, str],
+                in_view=None) -> str:
+    """The most telling cause of one frame (for a live logger), ``""`` when it is measured.
+
+    Parameters
+    ----------
+    status : str
+        The frame's status.
+    marker_status, marker_reason : mapping of marker name to str
+        This frame's per-marker status and reason (``FrameEstimate.markers``).
+    in_view : (M,) array_like of bool, optional
+        Whether the encoders put each marker in view (a row of
+        `encoder_visibility`); any False makes the cause ``outside view``.
+
+    Examples
+    --------
+    >>> frame_cause("none", {"tip": "lost"}, {"tip": "coasted-out: no-colour"})
+    'colour test failed'
+    """
+    names = list(marker_status)
+    view = None if in_view is None else np.asarray(in_view, dtype=bool).reshape(1, -1)
+    cs = frame_causes([status], {m: [marker_status[m]] for m in names},
+                      {m: [marker_reason.get(m, "")] for m in names}, view,
+                      None if view is None else [f"_{k}" for k in range(view.shape[1])])[0]
+    return cs[0] if cs else ""
+
+
 def _view(in_view, in_view_markers, names, n):
     if in_view is None:
         return None, []

@@ -58,6 +58,8 @@ class ReportRow:
     gaps : tuple of Gap
     has_encoders : bool
         False when the session has no ``encoders.csv`` (errors are then NaN).
+    notes : tuple of str
+        Lines printed under the tables (once each).
     """
 
     session: str
@@ -371,8 +373,3 @@ def format_report(rows: Sequence[ReportRow], fmt: str = "text") -> str:
         return format_json(rows)
     raise ValueError(f"unknown report format {fmt!r}; valid: {', '.join(FORMATS)}")
 
-
-def rows_from_summary(session: str, summary: PipelineSummary, gaps: Sequence[Gap] = (),
-                      has_encoders: bool = True) -> ReportRow:
-    """A row from parts already computed (for tests and other front ends)."""
-    return ReportRow(session, summary.pipeline, summary, tuple(gaps), has_encoders)
