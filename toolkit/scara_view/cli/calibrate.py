@@ -30,15 +30,14 @@ def calibrate(session, force, keep_outliers, no_log, quiet, output):
     [calibration.intrinsics] and [calibration.plane] describe the targets.
     Either part may be missing: the other is done alone (the plane step then
     uses the existing camera.yaml). The recording (photos, corners, residuals,
-    undistorted views, the plane grid) goes to SESSION-calibrate.rrd next to
-    the session unless --save/--spawn/--connect/--serve say otherwise.
+    undistorted views, the plane grid) goes to ./<session name>-calibrate.rrd
+    in the current folder unless --save/--spawn/--connect/--serve say otherwise.
 
     \b
     Examples:
       scara-view calibrate sessions/demo
       scara-view calibrate sessions/demo --force --spawn
     """
-    from pathlib import Path
 
     from ..calibration.run import calibrate_session, format_report
     from ..session import Session
@@ -50,10 +49,9 @@ def calibrate(session, force, keep_outliers, no_log, quiet, output):
     if no_log:
         return
     from ..calibration.log import blueprint, log_calibration
-    from ..rerun_log.sinks import open_recording
+    from ..rerun_log.sinks import default_rrd, open_recording
 
-    root = Path(sess.root).resolve()
-    default = root.parent / f"{root.name}-calibrate.rrd"
+    default = default_rrd(sess.name, "calibrate")
     try:
         with open_recording(output, recording_name=f"{sess.name} (calibrate)",
                             default_path=default, blueprint=blueprint(run)) as rec:

@@ -48,11 +48,13 @@ def _size(ctx, param, value):
               help="Number of ChArUco photos in calibration/intrinsics/.")
 @click.option("--format", "image_format", type=click.Choice(["jpg", "png"]), default="jpg",
               show_default=True, help="Frame image format (JPEG quality 90).")
+@click.option("--photo-format", type=click.Choice(["png", "jpg"]), default="png", show_default=True,
+              help="Calibration photo format (JPEG quality 95: smaller, as a camera writes them).")
 @click.option("--name", default=None, help="Session name (default sim-<experiment>).")
 @click.option("--force", is_flag=True, help="Overwrite the session files in a non-empty OUT.")
 @friendly_errors
 def simulate(out, experiment, n_frames, size, seed, lens, fps, distractors, plane_offset,
-             plane_target, calibration, intrinsics_photos, image_format, name, force):
+             plane_target, calibration, intrinsics_photos, image_format, photo_format, name, force):
     """Render a session of the paper's SCARA rig into OUT, with the truth in OUT/truth/.
 
     \b
@@ -66,7 +68,8 @@ def simulate(out, experiment, n_frames, size, seed, lens, fps, distractors, plan
     path = write_session(
         out, experiment=experiment, n_frames=n_frames, size=size, seed=seed, lens=lens, fps=fps,
         distractors=distractors, plane_offset_mm=plane_offset, plane_target_kind=plane_target,
-        calibration=calibration, image_format=image_format, n_intrinsics=intrinsics_photos,
+        calibration=calibration, image_format=image_format, photo_format=photo_format,
+        n_intrinsics=intrinsics_photos,
         name=name, force=force, progress=lambda msg: click.echo(msg, err=True),
     )
     click.echo(f"session {path}: {n_frames} frames in {time.perf_counter() - t0:.1f} s")

@@ -88,8 +88,9 @@ def _prepare(out: Path, force: bool) -> None:
     out.mkdir(parents=True, exist_ok=True)
 
 
-def _imwrite(path: Path, image, fmt: str) -> None:
-    params = [cv2.IMWRITE_JPEG_QUALITY, 90] if fmt == "jpg" else [cv2.IMWRITE_PNG_COMPRESSION, 3]
+def _imwrite(path: Path, image, fmt: str, jpeg_quality: int = 90) -> None:
+    params = ([cv2.IMWRITE_JPEG_QUALITY, jpeg_quality] if fmt == "jpg"
+              else [cv2.IMWRITE_PNG_COMPRESSION, 3])
     if not cv2.imwrite(str(path), image, params):
         raise OSError(f"cannot write {path}")
 
@@ -153,8 +154,12 @@ def _num(x, nd=4) -> str:
 def write_calibration_photos(out, scene: Scene, rng: np.random.Generator, n_photos: int = 14,
                              plane: TargetSpec | None = None,
                              intrinsics: TargetSpec = INTRINSICS_TARGET,
-                             progress: Callable[[str], None] | None = None) -> dict:
+                             progress: Callable[[str], None] | None = None,
+                             photo_format: str = "png") -> dict:
     """Render ``calibration/intrinsics/*.png`` and ``calibration/plane.png``.
+
+    With ``photo_format="jpg"`` the photos are JPEG (quality 95), as a real
+    camera writes them and small enough to ship in a repository.
 
     Returns
     -------
@@ -173,8 +178,8 @@ def write_calibration_photos(out, scene: Scene, rng: np.random.Generator, n_phot
     for k, (R, t) in enumerate(poses):
         img = boards.render_board_photo(cam, R, t, intrinsics, rng, scene._bg.image, texture=tex,
                                         **boards.photo_settings(rng))
-        name = f"charuco_{k:02d}.png"
-        _imwrite(idir / name, img, "png")
+        name = f"charuco_{k:02d}.{photo_format}"
+        _imwrite(idir / name, img, photo_format, 95)
         written.append((name, R, t))
         if progress:
             progress(f"calibration photo {k + 1}/{len(poses)}")
@@ -182,7 +187,7 @@ def write_calibration_photos(out, scene: Scene, rng: np.random.Generator, n_phot
     Rb, tb = boards.plane_board_pose(plane, R_wc, t_wc)
     img = boards.render_board_photo(cam, Rb, tb, plane, rng, scene._bg.image, light=1.0,
                                     blur_px=0.7, gradient=(0.15, -0.1), hotspot=(0.35, 0.5, 0.12))
-    _imwrite(out / "calibration" / "plane.png", img, "png")
+    _imwrite(out / "calibration" / f"plane.{photo_format}", img, photo_format, 95)
     extra = {}
     if plane.kind == "chessboard":
         uv = cam.rays_to_pixel((Rb @ np.zeros(3) + tb)[None])[0]
@@ -196,7 +201,8 @@ def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 14
                   plane_target_kind: str = "charuco", calibration: str = "none",
                   image_format: str = "jpg", n_intrinsics: int = 14, name: str | None = None,
                   force: bool = False, rig: Rig | None = None,
-                  progress: Callable[[str], None] | None = None) -> Path:
+                  progress: Callable[[str], None] | None = None,
+                  photo_format: str = "png") -> Path:
     """Render a session of the rig and write it as a session folder.
 
     Parameters
@@ -230,6 +236,8 @@ def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 14
     rig : Rig, optional
     progress : callable, optional
         Called with a one-line message as the work proceeds.
+    photo_format : {'png', 'jpg'}
+        Format of the calibration photos (JPEG at quality 95).
 
     Returns
     -------
@@ -242,6 +250,8 @@ def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 14
         raise ValueError(f"experiment {experiment!r} is not one of {', '.join(EXPERIMENTS)}")
     if calibration not in CALIBRATION_MODES:
         raise ValueError(f"calibration {calibration!r} is not one of none, truth")
+    if photo_format not in FORMATS:
+        raise ValueError(f"photo format {photo_format!r} is not one of {', '.join(FORMATS)}")
     if image_format not in FORMATS:
         raise ValueError(f"format {image_format!r} is not one of {', '.join(FORMATS)}")
     if not np.isfinite(plane_offset_mm) or plane_offset_mm < 0:
@@ -303,7 +313,7 @@ def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 14
                [[f"{a:.3f}", int(c[0]), int(c[1])] for a, c in zip(te, counts, strict=True)])
 
     calib = write_calibration_photos(out, scene, np.random.default_rng([seed, 6]),
-                                     n_intrinsics, plane, progress=say)
+                                     n_intrinsics, plane, progress=say, photo_format=photo_format)
 
     tdir = out / "truth"
     tdir.mkdir()
