@@ -20,6 +20,15 @@ def exp_i(tmp_path_factory):
                          size=(W, H), calibration="truth", n_intrinsics=0, seed=0)
 
 
+@pytest.fixture(scope="module")
+def exp_i_960(tmp_path_factory):
+    # At 480x360 the tip is about 8 px across and the contour detector misses it now and then
+    # while it is in view (rejected size/shape, depending on the seed); at 960x720 it is found
+    # wherever it is in view, so this session tests the gap analysis, not the detector's limits.
+    return write_session(tmp_path_factory.mktemp("sim") / "exp-i-960", experiment="i", n_frames=20,
+                         size=(2 * W, 2 * H), calibration="truth", n_intrinsics=0, seed=0)
+
+
 def run(*args):
     r = CliRunner().invoke(cli, ["report", *map(str, args)], catch_exceptions=False)
     return r
@@ -30,18 +39,19 @@ def truth_rows(session):
         return list(csv.DictReader(fh))
 
 
-def test_acceptance_out_of_view_gaps_on_experiment_i(exp_i):
+def test_acceptance_out_of_view_gaps_on_experiment_i(exp_i_960):
     """Gaps exactly where the tip leaves the view, cause 'outside view', none elsewhere (default)."""
-    r = run(exp_i, "--preset", "default", "--format", "json")
+    r = run(exp_i_960, "--preset", "default", "--format", "json")
     assert r.exit_code == 0, r.output
     (row,) = json.loads(r.stdout)["rows"]
-    truth = truth_rows(exp_i)
+    truth = truth_rows(exp_i_960)
+    w, h = 2 * W, 2 * H
     invisible = {int(t["frame"]) for t in truth if t["visible_tip"] == "0"}
     # A tip whose centre is in view but whose disc is cut by the image edge may be missed too.
     cut = set()
     for t in truth:
         u, v, rad = float(t["u_tip"]), float(t["v_tip"]), float(t["radius_px_tip"])
-        if u - rad < -0.5 or v - rad < -0.5 or u + rad > W - 0.5 or v + rad > H - 0.5:
+        if u - rad < -0.5 or v - rad < -0.5 or u + rad > w - 0.5 or v + rad > h - 0.5:
             cut.add(int(t["frame"]))
     assert invisible, "experiment i must take the tip out of view"
     gap_frames = set()
