@@ -56,7 +56,7 @@ def _rows(reader, path):
 def test_every_promised_entity_is_there(recording):
     reader, keys, _ = recording
     entities = set(reader.store().schema().entity_paths())
-    promised = {"/" + paths.CAMERA_IMAGE, "/" + paths.UNDISTORTED_IMAGE, "/" + paths.CAMERA_CIRCLE,
+    promised = {"/" + paths.CAMERA_IMAGE, "/" + paths.UNDISTORTED_IMAGE,
                 "/" + paths.WORLD_ENCODER_ARM, "/" + paths.CAMERA_ENCODER, "/" + paths.EVENTS,
                 "/joints/joint1/encoder", "/joints/joint2/encoder"}
     for k in keys:
@@ -64,7 +64,28 @@ def test_every_promised_entity_is_there(recording):
                      f"/joints/joint1/{k}", f"/joints/joint2/{k}", f"/errors/joint1/{k}",
                      f"/errors/joint2/{k}", f"/errors/tip_mm/{k}", f"/status/{k}/tip"}
     # promised.add(f"/camera/{keys[1]}/particles/tip")  # the particle filter shows its particles
+    promised.add(f"/joints/joint1/{keys[0]}/predicted")  # coasting through the out-of-view frame
     assert promised <= entities, promised - entities
+
+
+def test_the_fisheye_circle_is_drawn_only_where_it_cuts_the_image(synth, tmp_path):
+    from scara_view.geometry import CameraModel
+
+    w, h = synth.size
+    # An equidistant fisheye sees 90 degrees off-axis at radius f * pi / 2.
+    for f, expect in ((1.0 * w, False), (0.25 * w, True)):
+        K = synth.camera.K.copy()
+        K[0, 0] = K[1, 1] = f
+        cam = CameraModel("fisheye", K, [0.0, 0.0, 0.0, 0.0], synth.size)
+        rec = rr.RecordingStream("circle-test")
+        path = tmp_path / f"c{expect}.rrd"
+        rec.save(path)
+        ReplayLogger(rec, synth.manifest, ["p"], camera=cam, plane=synth.plane).log_static()
+        rec.flush()
+        rec.disconnect()
+        has = "/" + paths.CAMERA_CIRCLE in RrdReader(path).store().schema().entity_paths()
+        r = cam.valid_mask_radius()
+        assert has == expect == (r < 0.5 * np.hypot(w, h)), (f, r)
 
 
 def test_frame_counts_and_types(recording):

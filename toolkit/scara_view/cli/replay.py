@@ -91,7 +91,7 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
     n = len(range(start, stop, step))
     rrd = default_rrd(session.name, command)
     with open_recording(output, recording_name=f"{session.name} ({command})", default_path=rrd,
-                        blueprint=blueprint(keys)) as rec:
+                        blueprint=blueprint(keys, session.image_size)) as rec:
         logger = ReplayLogger(rec, session.manifest, keys, camera=session.camera,
                               plane=session.plane, undistort_every=undistort_every,
                               undistort_scale=undistort_scale, log_images=log_images)

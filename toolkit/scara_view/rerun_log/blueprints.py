@@ -16,10 +16,24 @@ import rerun.blueprint as rrb
 from . import paths
 
 
-def _camera_view(key: str | None, name: str) -> rrb.Spatial2DView:
+def _camera_view(key: str | None, name: str, image_size=None) -> rrb.Spatial2DView:
     contents = [f"+ /{paths.CAMERA_IMAGE}", f"+ /{paths.CAMERA_CIRCLE}", f"+ /{paths.CAMERA_ENCODER}"]
     contents.append(f"+ /camera/{key}/**" if key else "+ /camera/**")
-    return rrb.Spatial2DView(origin=f"/{paths.CAMERA}", contents=contents, name=name)
+    bounds = None
+    if image_size is not None:
+        w, h = image_size
+        bounds = rrb.VisualBounds2D(x_range=[-0.5, w - 0.5], y_range=[-0.5, h - 0.5])
+    return rrb.Spatial2DView(origin=f"/{paths.CAMERA}", contents=contents, name=name,
+                             visual_bounds=bounds)
+
+
+def _world_view() -> rrb.Spatial3DView:
+    # Seen from above and behind the base, like the camera but higher: +y (link 1 at
+    # joint1 = 0) points away from the viewer, +x to the right.
+    eye = rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital, position=[0.0, -500.0, 1500.0],
+                            look_target=[0.0, 200.0, 0.0], eye_up=[0.0, 0.0, 1.0])
+    return rrb.Spatial3DView(origin=f"/{paths.WORLD}", name="world plane (mm)", eye_controls=eye,
+                             line_grid=rrb.LineGrid3D(spacing=100.0))
 
 
 def _plots(keys: Sequence[str]) -> rrb.Vertical:
@@ -32,15 +46,15 @@ def _plots(keys: Sequence[str]) -> rrb.Vertical:
     )
 
 
-def replay_blueprint(key: str) -> rrb.Blueprint:
+def replay_blueprint(key: str, image_size=None) -> rrb.Blueprint:
     """Layout for ``replay`` of one pipeline."""
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                _camera_view(key, f"camera (raw) - {key}"),
+                _camera_view(key, f"camera (raw) - {key}", image_size),
                 rrb.Horizontal(
                     rrb.Spatial2DView(origin=f"/{paths.UNDISTORTED}", name="undistorted"),
-                    rrb.Spatial3DView(origin=f"/{paths.WORLD}", name="world plane (mm)"),
+                    _world_view(),
                 ),
                 row_shares=[3, 2],
             ),
@@ -60,14 +74,14 @@ def replay_blueprint(key: str) -> rrb.Blueprint:
     )
 
 
-def compare_blueprint(keys: Sequence[str]) -> rrb.Blueprint:
+def compare_blueprint(keys: Sequence[str], image_size=None) -> rrb.Blueprint:
     """Layout for ``compare``: a camera view per pipeline, shared world and plots."""
-    cams = [_camera_view(k, f"camera - {k}") for k in keys]
+    cams = [_camera_view(k, f"camera - {k}", image_size) for k in keys]
     return rrb.Blueprint(
         rrb.Vertical(
             rrb.Horizontal(*cams),
             rrb.Horizontal(
-                rrb.Spatial3DView(origin=f"/{paths.WORLD}", name="world plane (mm)"),
+                _world_view(),
                 _plots(keys),
                 rrb.Vertical(
                     rrb.TimeSeriesView(origin="/status", name="marker status"),
@@ -82,6 +96,8 @@ def compare_blueprint(keys: Sequence[str]) -> rrb.Blueprint:
     )
 
 
-def blueprint_for(keys: Sequence[str]) -> rrb.Blueprint:
+def blueprint_for(keys: Sequence[str], image_size=None) -> rrb.Blueprint:
     """The replay layout for one pipeline, the side-by-side layout for several."""
-    return replay_blueprint(keys[0]) if len(keys) == 1 else compare_blueprint(keys)
+    if len(keys) == 1:
+        return replay_blueprint(keys[0], image_size)
+    return compare_blueprint(keys, image_size)

@@ -27,7 +27,7 @@ from . import paths
 # Colours: one per pipeline, the encoder in black; statuses as traffic lights.
 PIPELINE_COLOURS = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40),
                     (148, 103, 189), (140, 86, 75), (227, 119, 194), (23, 190, 207)]
-ENCODER_COLOUR = (20, 20, 20)
+ENCODER_COLOUR = (235, 235, 235)  # light: the viewer's background is dark
 STATUS_COLOUR = {"measured": (40, 220, 60), "predicted": (255, 170, 0), "lost": (200, 0, 0)}
 MARKER_COLOUR = {"base": (0, 160, 0), "elbow": (0, 255, 120), "tip": (255, 40, 40)}
 
@@ -107,8 +107,9 @@ class ReplayLogger:
         reach = np.stack([(L1 + L2) * np.sin(a), (L1 + L2) * np.cos(a), np.zeros_like(a)], 1)
         rec.log(paths.WORLD_REACH, rr.LineStrips3D([reach], colors=[(160, 160, 160)],
                                                    radii=[1.0]), static=True)
-        if self.camera is not None and self.camera.valid_mask_radius() is not None:
-            r = self.camera.valid_mask_radius()
+        r = None if self.camera is None else self.camera.valid_mask_radius()
+        w, h = self.camera.image_size if self.camera is not None else (0, 0)
+        if r is not None and r < 0.5 * np.hypot(w, h):  # only when part of the image lies outside
             c = self.camera.K[:2, 2]
             circle = c + r * np.stack([np.cos(a), np.sin(a)], 1)
             rec.log(paths.CAMERA_CIRCLE, rr.LineStrips2D([circle], colors=[(255, 255, 255, 120)],
@@ -126,6 +127,10 @@ class ReplayLogger:
             col = PIPELINE_COLOURS[i % len(PIPELINE_COLOURS)]
             for j in paths.JOINT_NAMES:
                 rec.log(paths.joint(j, k), rr.SeriesLines(colors=[col], names=[f"{j} {k}"]),
+                        static=True)
+                rec.log(paths.joint(j, f"{k}/predicted"),
+                        rr.SeriesPoints(colors=[STATUS_COLOUR["predicted"]],
+                                        names=[f"{j} {k} (predicted)"], marker_sizes=[2.5]),
                         static=True)
                 rec.log(paths.error(j, k), rr.SeriesLines(colors=[col], names=[f"{j} error {k}"]),
                         static=True)
@@ -181,13 +186,13 @@ class ReplayLogger:
             return
         elbow, tip = forward_kinematics(enc[0], enc[1], self.manifest.link_lengths_mm)
         arm = np.array([[0, 0, 0], [*elbow, 0], [*tip, 0]], dtype=np.float64)
-        rec.log(paths.WORLD_ENCODER_ARM, rr.LineStrips3D([arm], colors=[ENCODER_COLOUR],
-                                                         radii=[3.0], labels=["encoder"]))
+        rec.log(paths.WORLD_ENCODER_ARM, rr.LineStrips3D([arm], colors=[ENCODER_COLOUR], radii=[3.0],
+                                                         labels=["encoder"], show_labels=False))
         if self.camera is not None and self.plane is not None:
             uv = self.plane.world_to_pixel(self.camera, arm[:, :2])
             rec.log(paths.CAMERA_ENCODER, rr.Points2D(
-                uv, radii=[4.0], colors=[(255, 255, 255)],
-                labels=[f"{m.name} (encoder)" for m in self.manifest.markers]))
+                uv, radii=[2.5], colors=[ENCODER_COLOUR],
+                labels=[f"{m.name} (encoder)" for m in self.manifest.markers], show_labels=False))
 
     def _log_pipeline(self, key: str, est: FrameEstimate, enc: np.ndarray) -> None:
         rec = self.rec
@@ -267,7 +272,7 @@ class ReplayLogger:
         if est.status != "none" and len(pts) == 3:
             arm = np.concatenate([np.array(pts), np.zeros((3, 1))], axis=1)
             rec.log(paths.world(key, "arm"), rr.LineStrips3D([arm], colors=[col], radii=[2.5],
-                                                             labels=[key]))
+                                                             labels=[key], show_labels=False))
             rec.log(paths.world(key, "markers"),
                     rr.Points3D(arm, colors=[MARKER_COLOUR[m.role] for m in self.manifest.markers],
                                 radii=[12.5]))
@@ -280,9 +285,12 @@ class ReplayLogger:
         exactly the frames `evaluation.summary` scores, so plots and tables agree."""
         rec = self.rec
         est_j = np.array([est.joint1, est.joint2])
+        # Measured and coasting estimates go to separate series: a tracker's guess
+        # while the arm is out of view must not read as a measurement.
+        source = key if est.status == "measured" else f"{key}/predicted"
         for j, v in zip(paths.JOINT_NAMES, est_j, strict=True):
             if np.isfinite(v):
-                rec.log(paths.joint(j, key), rr.Scalars([np.degrees(v)]))
+                rec.log(paths.joint(j, source), rr.Scalars([np.degrees(v)]))
         if est.status == "measured":
             for j, e in zip(paths.JOINT_NAMES, joint_errors_deg(est_j, enc), strict=True):
                 if np.isfinite(e):

@@ -14,7 +14,8 @@
     world/encoder/arm                 the arm at the encoder angles
     world/<pipeline>/arm              the estimated arm
     joints/<joint>/encoder            joint angle, degrees
-    joints/<joint>/<pipeline>
+    joints/<joint>/<pipeline>         on measured frames
+    joints/<joint>/<pipeline>/predicted   while a tracker coasts
     errors/<joint>/<pipeline>         estimate - encoder, degrees
     errors/tip_mm/<pipeline>          tip position error, mm
     status/<pipeline>/<m>             2 measured, 1 predicted, 0 lost
