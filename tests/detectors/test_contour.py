@@ -201,3 +201,21 @@ def test_blob_outside_fisheye_circle_is_dropped(markers):
     assert len(o.candidates) == 1 and np.hypot(*(o.uv - (320, 240))) < 0.5
     corner = det.detect(as_frame(img), {"elbow": SearchHint(np.array([30.0, 30.0]), 20.0)})
     assert corner["elbow"].reason_code == "outside-view"
+
+
+def test_coarse_to_fine_search_matches_full_resolution(markers):
+    img = render_frame(SIZE, [Sphere((150.3, 240.6), 20, GREEN_BGR),
+                              Sphere((470.2, 130.7), 7, GREEN_BGR),
+                              Sphere((420.6, 350.1), 16, RED_BGR)],
+                       [Blob((300, 420), (40, 9), GREEN_BGR, 10)], jpeg_quality=90)
+    frame = as_frame(img)
+    fine = detector(markers, coarse=1).detect(frame)
+    coarse = detector(markers, coarse=3).detect(frame)
+    for name in ("elbow", "tip"):
+        a, b = fine[name], coarse[name]
+        order = lambda c: c[np.lexsort(c.T)]  # noqa: E731
+        np.testing.assert_allclose(order(b.candidates), order(a.candidates), atol=1e-6)
+    leaf = as_frame(render_frame(SIZE, blobs=[Blob((300, 240), (40, 10), GREEN_BGR, 30)]))
+    assert detector(markers, coarse=3).detect(leaf)["elbow"].reason_code == "rejected-shape"
+    empty = as_frame(render_frame(SIZE))
+    assert detector(markers, coarse=3).detect(empty)["elbow"].reason_code == "no-colour"

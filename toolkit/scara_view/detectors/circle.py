@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 
-def fit_circle(points, weights=None, iterations: int = 5) -> tuple[np.ndarray, float, float]:
+def fit_circle(points, weights=None, iterations: int = 3) -> tuple[np.ndarray, float, float]:
     """Least-squares circle through points.
 
     Parameters
@@ -143,6 +143,22 @@ def circle_through(p1, p2, p3):
     return centres, radii
 
 
+_TRIPLES: dict[tuple[int, int, int], np.ndarray] = {}
+
+
+def _triples(n: int, n_random: int, seed: int) -> np.ndarray:
+    """Index triples for `fit_circle_consensus` (cached: they depend on n only)."""
+    key = (n, n_random, seed)
+    if key not in _TRIPLES:
+        third = n // 3
+        i = np.arange(third)
+        spread = np.column_stack([i, i + third, i + 2 * third])
+        rng = np.random.default_rng(seed)
+        rand = np.sort(rng.random((n_random, n)).argsort(axis=1)[:, :3], axis=1)
+        _TRIPLES[key] = np.concatenate([spread, rand])
+    return _TRIPLES[key]
+
+
 def fit_circle_consensus(points, tol: float = 0.5, n_random: int = 40, seed: int = 0
                          ) -> tuple[np.ndarray, float, float, np.ndarray]:
     """Circle fit by consensus (RANSAC): the circle most points lie on, within `tol`.
@@ -151,8 +167,7 @@ def fit_circle_consensus(points, tol: float = 0.5, n_random: int = 40, seed: int
     third of the list apart (edge points ordered around the blob, so these
     triples span it) plus `n_random` random triples (fixed `seed`: the fit is
     deterministic). The candidate with the most points within `tol` pixels
-    wins; `fit_circle` is then run on those points, and once more on the
-    points within ``max(tol, 2.5 rms)`` of that. Unlike trimming from a least-
+    wins, and `fit_circle` is run on those points. Unlike trimming from a least-
     squares start, this ignores an arc of consistently wrong edge points (a
     limb lost against a dark object behind it) even when it is a quarter of
     the outline.
@@ -167,12 +182,7 @@ def fit_circle_consensus(points, tol: float = 0.5, n_random: int = 40, seed: int
     if n < 6:
         c, r, rms = fit_circle(p)
         return c, r, rms, np.ones(n, bool)
-    third = n // 3
-    i = np.arange(third)
-    idx = [np.column_stack([i, i + third, i + 2 * third])]
-    rng = np.random.default_rng(seed)
-    idx.append(np.sort(rng.random((n_random, n)).argsort(axis=1)[:, :3], axis=1))
-    idx = np.concatenate(idx)
+    idx = _triples(n, n_random, seed)
     centres, radii = circle_through(p[idx[:, 0]], p[idx[:, 1]], p[idx[:, 2]])
     good = np.isfinite(radii)
     centres, radii = centres[good], radii[good]
@@ -180,13 +190,13 @@ def fit_circle_consensus(points, tol: float = 0.5, n_random: int = 40, seed: int
                           p[None, :, 1] - centres[:, None, 1]) - radii[:, None])
     votes = (res <= tol).sum(axis=1)
     best = int(np.argmax(votes))
-    kept = res[best] <= tol
-    if kept.sum() < 3:
+    if votes[best] < 3:
         c, r, rms = fit_circle(p)
         return c, r, rms, np.ones(n, bool)
-    c, r, rms = fit_circle(p[kept])
-    kept = np.abs(np.hypot(*(p - c).T) - r) <= max(tol, 2.5 * rms)
-    c, r, rms = fit_circle(p[kept])
+    # Refit on the winner's inliers, re-chosen around the winner itself.
+    c, r = centres[best], radii[best]
+    kept = np.abs(np.hypot(*(p - c).T) - r) <= tol
+    c, r, rms = fit_circle(p[kept], iterations=2)
     return c, r, rms, kept
 
 

@@ -3,12 +3,15 @@
 For each marker colour: convert the search window to HSV, threshold it with
 the marker's HSV boxes (`colour.hsv_mask`), clean the mask (morphological
 opening, which removes speckle, then closing, which bridges small gaps), and
-take the external contours, filled (which fills the holes a specular highlight
-leaves). A contour is a candidate when
+take the external contours. Each blob is regrown into its shaded underside
+(`colour.hysteresis_mask` in its own bounding box, option ``grow``) and
+filled (which fills the hole a specular highlight leaves). A blob is a
+candidate when
 
 * its area is at least ``min_area`` and the diameter of its fitted circle lies
-  in ``diameter_px`` (the expected apparent size), and
-* its *circularity* is at least ``min_circularity``.
+  in ``diameter_px`` (the expected apparent size),
+* its *circularity* is at least ``min_circularity``, and
+* it does not run past an edge of the search window that lies inside the image.
 
 Circularity here is ``sqrt(l_min / l_max) * A / A_hull``: the axis ratio of
 the blob's inertia ellipse (second moments) times its solidity. It is 1 for a
@@ -16,20 +19,33 @@ disc, 0.5 for a 2:1 ellipse, low for a crescent, and unlike ``4 pi A / P^2``
 it is not biased low for small digitised discs (a 20 px disc scores 0.83 on
 ``4 pi A / P^2``).
 
+Windows larger than 400x400 px (the whole frame, for acquisition) are first
+thresholded on every ``coarse``-th pixel (`coarse_boxes`); each blob found is
+then measured as above in a small full-resolution window around it.
+
 Centre (``centre`` option)
 --------------------------
 ``limb`` (default)
-    Starts from ``circle``, then finds the edge on the image's colours along
-    rays (`circle.limb_points`: where the colour is half marker, half
-    background) and fits a robust circle to those sub-pixel points. Unlike
-    any threshold, it is not pulled towards the lit side of a shaded sphere
-    or by JPEG's blurred chroma (see ``benchmarks/`` and ``tests/detectors``).
+    Starts from ``cv2.fitEllipse`` on the outline, then finds sub-pixel edge
+    points on the image's colours along rays (`circle.limb_points`: the
+    steepest change from the marker's colour, extrapolated across the limb,
+    to the background's), fits a circle by consensus
+    (`circle.fit_circle_consensus`, which ignores a stretch of limb lost
+    against a dark object) and, when the camera is known, takes the sphere's
+    centre through the lens model (`circle.sphere_centre_pixel`). No
+    threshold is involved, so it is not pulled towards the lit side of a
+    shaded sphere or by JPEG's blurred chroma. Measured (``tests/detectors``,
+    ``benchmarks/bench_detectors.py``): mean 0.04-0.07 px, max 0.1-0.2 px on
+    rendered shaded spheres; mean 0.08, max 0.17 px on the simulator's
+    1920x1440 fisheye frames.
 ``circle``
     `circle.fit_circle_robust` on the outline of the (grown) mask: a
     least-squares circle through the limb, ignoring outline points well
     inside the circle (where the mask fell short of the edge).
 ``centroid``
-    The paper's: the centroid of the filled contour (image moments).
+    The paper's: the centroid of the filled contour (image moments). Use with
+    ``grow=None`` for the paper's plain mask: mean 0.6, max 1.9 px on the
+    simulator's frames (towards the lit side).
 ``ellipse``
     ``cv2.fitEllipse`` on the outline.
 ``enclosing``
@@ -130,7 +146,7 @@ def contour_centre(contour: np.ndarray, method: str = "circle") -> tuple[np.ndar
             float(np.sqrt(m["m00"] / np.pi)) + 0.5)
 
 
-def refine_limb(image: np.ndarray, uv, radius: float, rounds: int = 2,
+def refine_limb(image: np.ndarray, uv, radius: float, rounds: int = 1,
                 min_points: int = 12, camera=None, edge: str = "gradient"
                 ) -> tuple[np.ndarray, float, int]:
     """Refine a rough circle on the image's colours: `circle.limb_points` + consensus fit.
@@ -154,7 +170,7 @@ def refine_limb(image: np.ndarray, uv, radius: float, rounds: int = 2,
             break
         moved = np.hypot(*(c2 - c))
         c, r, used, pts, kept = c2, r2, int(k2.sum()), found, k2
-        if moved < 0.2:
+        if moved < 0.5:
             break
     if camera is not None and pts is not None:
         cone = sphere_centre_pixel(camera, pts[kept])
@@ -288,7 +304,8 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
         if circ < min_circularity:
             shape_rejects.append(circ)
             continue
-        uv, r = contour_centre(c, "circle" if centre == "limb" else centre)
+        # The limb fit needs a start within a pixel or two: fitEllipse is cheap.
+        uv, r = contour_centre(c, "ellipse" if centre == "limb" else centre)
         uv = uv + off
         if centre == "limb" and image is not None:
             uv, r, _ = refine_limb(image, uv, r, camera=camera)
@@ -347,6 +364,13 @@ class FrameCache:
         self._hsv: dict[tuple, np.ndarray] = {}
         self._full: np.ndarray | None = None
 
+    def coarse(self, win: Window, step: int) -> np.ndarray:
+        """`coarse_hsv` of a window, once per frame."""
+        key = ("coarse", win.x0, win.y0, win.x1, win.y1, step)
+        if key not in self._hsv:
+            self._hsv[key] = coarse_hsv(win.crop(self.image), step)
+        return self._hsv[key]
+
     def hsv(self, win: Window) -> np.ndarray:
         h, w = self.image.shape[:2]
         if self._full is not None:
@@ -383,6 +407,11 @@ class ContourDetector(Detector):
         Factors ``(s, v)`` on the S and V lower bounds of the hysteresis mask
         that recovers the shaded underside (`colour.hysteresis_mask`); default
         ``(0.7, 0.3)``. None uses the plain HSV mask (the paper's).
+    coarse : int, optional
+        Windows larger than 400x400 px (the whole frame) are searched on every
+        ``coarse``-th pixel first and each blob found is measured at full
+        resolution (`coarse_boxes`); default ``d_min / 6`` (2 at 1920x1440),
+        1 searches at full resolution.
     """
 
     name = "contour"
@@ -391,7 +420,7 @@ class ContourDetector(Detector):
                  min_area: float | None = None, min_circularity: float = 0.7,
                  centre: str = "limb", open_px: int | None = None,
                  close_px: int | None = None, grow: tuple[float, float] | None = (0.7, 0.3),
-                 **options):
+                 coarse: int | None = None, **options):
         super().__init__(markers, image_size, camera, **options)
         if centre not in CENTRE_METHODS:
             raise ValueError(f"unknown centre method {centre!r}; valid: {', '.join(CENTRE_METHODS)}")
@@ -405,6 +434,7 @@ class ContourDetector(Detector):
         self.open_px = int(open_px) if open_px is not None else (3 if dmin >= 8 else 0)
         self.close_px = int(close_px) if close_px is not None else max(3, int(dmin / 4) | 1)
         self.grow = None if grow is None else (float(grow[0]), float(grow[1]))
+        self.coarse = int(coarse) if coarse is not None else max(1, min(4, int(dmin / 6)))
         self._spec = {m.name: m for m in self.markers}
 
     def detect(self, frame, hints: Mapping[str, SearchHint] | None = None,
@@ -423,17 +453,94 @@ class ContourDetector(Detector):
                 continue
             key = (win.x0, win.y0, win.x1, win.y1, spec.hsv_array().tobytes())
             if key not in done:
-                cands, why = find_candidates(
-                    cache.hsv(win), spec.hsv_ranges, win.offset, diameter_px=self.diameter_px,
-                    min_area=self.min_area, min_circularity=self.min_circularity,
-                    centre=self.centre, grow=self.grow, open_px=self.open_px,
-                    close_px=self.close_px, image=frame.image,
-                    interior_edges=win.interior_edges(self.image_size), camera=self.camera)
+                h, w = win.shape
+                if self.coarse > 1 and h * w > COARSE_MIN_PIXELS:
+                    cands, why = self._coarse_to_fine(frame.image, cache, win, spec)
+                else:
+                    cands, why = self._measure(frame.image, cache, win, spec)
                 cands, why = drop_out_of_view(cands, why, self.camera)
                 done[key] = (cands, why)
             cands, why = done[key]
             out[name] = observation(name, cands, why)
         return out
+
+
+    def _measure(self, image, cache, win: Window, spec) -> tuple[list[Candidate], str]:
+        return find_candidates(
+            cache.hsv(win), spec.hsv_ranges, win.offset, diameter_px=self.diameter_px,
+            min_area=self.min_area, min_circularity=self.min_circularity, centre=self.centre,
+            grow=self.grow, open_px=self.open_px, close_px=self.close_px, image=image,
+            interior_edges=win.interior_edges(self.image_size), camera=self.camera)
+
+    def _coarse_to_fine(self, image, cache, win: Window, spec) -> tuple[list[Candidate], str]:
+        """Large windows: find colour blobs on a subsampled copy, measure each at full scale."""
+        small = cache.coarse(win, self.coarse)
+        boxes, why = coarse_boxes(small, spec.hsv_ranges, self.coarse, self.diameter_px,
+                                  self.min_area)
+        if not boxes:
+            return [], why
+        cands: list[Candidate] = []
+        reasons = []
+        dmax = self.diameter_px[1]
+        for x0, y0, x1, y1 in boxes:
+            pad = 4 + int(0.25 * max(x1 - x0, y1 - y0))
+            sub = Window(max(win.x0, win.x0 + x0 - pad), max(win.y0, win.y0 + y0 - pad),
+                         min(win.x1, win.x0 + x1 + pad), min(win.y1, win.y0 + y1 + pad))
+            if max(sub.shape) > 3 * dmax:
+                reasons.append(f"{REJECTED_SIZE}: a blob {x1 - x0}x{y1 - y0} px, larger than "
+                               f"{dmax:.0f} px")
+                continue
+            got, r = self._measure(image, cache, sub, spec)
+            cands.extend(got)
+            if r:
+                reasons.append(r)
+        if cands:
+            return sorted(cands, key=lambda c: -c.score), ""
+        rank = {NO_COLOUR: 0, REJECTED_SIZE: 1, REJECTED_SHAPE: 2}
+        reasons.sort(key=lambda r: -rank.get(r.split(":", 1)[0], 0))
+        return [], reasons[0]
+
+
+COARSE_MIN_PIXELS = 400 * 400  # windows larger than this are searched coarse-to-fine
+
+
+def coarse_hsv(bgr: np.ndarray, step: int) -> np.ndarray:
+    """HSV of every `step`-th pixel of every `step`-th row (``cv2.resize`` nearest:
+    far cheaper than a strided numpy copy)."""
+    h, w = bgr.shape[:2]
+    small = cv2.resize(bgr, (max(1, w // step), max(1, h // step)),
+                       interpolation=cv2.INTER_NEAREST)
+    return to_hsv(small)
+
+
+def coarse_boxes(hsv_small: np.ndarray, hsv_ranges, step: int, diameter_px, min_area=None
+                 ) -> tuple[list[tuple[int, int, int, int]], str]:
+    """Bounding boxes (window pixels, ``x0, y0, x1, y1``) of colour blobs, found subsampled.
+
+    `hsv_small` is `coarse_hsv` of the window; it is thresholded, and blobs
+    smaller than a quarter of the smallest marker (at that scale) are
+    speckle. About ``step^2`` times cheaper than the full-resolution mask;
+    each box is then measured at full resolution.
+
+    Returns the boxes and, when there are none, the miss reason.
+    """
+    mask = hsv_mask(hsv_small, hsv_ranges)
+    n_raw = cv2.countNonZero(mask)
+    if n_raw == 0:
+        return [], f"{NO_COLOUR}: no pixel passed the HSV test"
+    if min_area is None:
+        min_area = 0.5 * np.pi * (diameter_px[0] / 2) ** 2
+    least = max(1.0, 0.25 * min_area / (step * step))
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    boxes = []
+    for c in contours:
+        if cv2.contourArea(c) + 0.5 * cv2.arcLength(c, True) + 1 >= least:
+            x, y, w, h = cv2.boundingRect(c)
+            boxes.append((x * step, y * step, (x + w) * step, (y + h) * step))
+    if not boxes:
+        return [], (f"{REJECTED_SIZE}: only speckle ({n_raw * step * step} px) passed the "
+                    f"HSV test, no blob of {min_area:.0f} px^2")
+    return boxes, ""
 
 
 def drop_out_of_view(cands, why, camera):

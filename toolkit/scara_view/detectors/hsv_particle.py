@@ -42,7 +42,7 @@ import numpy as np
 
 from .base import NO_COLOUR, Detector, MarkerObservation, SearchHint
 from .colour import NEGLIGIBLE, ColourModel, Window, hsv_mask, search_window, to_hsv
-from .contour import _check_diameter, _requested, find_candidates, image_scale
+from .contour import _check_diameter, _requested, coarse_hsv, find_candidates, image_scale
 
 REFERENCE_SPREAD_PX = 70.0
 
@@ -187,13 +187,21 @@ class HSVParticleDetector(Detector):
         pixels; blobs are ordered by area, largest first.
         """
         step = max(1, int(self.diameter_px[0] / 4))
-        small = np.ascontiguousarray(image[step // 2::step, step // 2::step])
-        mask = hsv_mask(to_hsv(small), self._spec[marker].hsv_ranges)
-        n, _, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8)
-        if n <= 1:
+        mask = hsv_mask(coarse_hsv(image, step), self._spec[marker].hsv_ranges)
+        contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        if not contours:
             return np.empty((0, 2))
-        order = np.argsort(-stats[1:, cv2.CC_STAT_AREA])[:max_seeds] + 1
-        return cents[order] * step + step // 2
+        blobs = []
+        for c in contours:
+            m = cv2.moments(c)
+            area = m["m00"] + 0.5 * cv2.arcLength(c, True) + 1
+            x, y, w, h = cv2.boundingRect(c)
+            centre = ((m["m10"] / m["m00"], m["m01"] / m["m00"]) if m["m00"] > 0
+                      else (x + 0.5 * (w - 1), y + 0.5 * (h - 1)))
+            blobs.append((area, centre))
+        blobs.sort(key=lambda b: -b[0])
+        # A coarse pixel i covers raw pixels from i * step: its centre is at i * step.
+        return np.array([c for _, c in blobs[:max_seeds]], float) * step
 
     def _refine(self, image, name, cands, radii):
         cands, radii = cands.copy(), radii.copy()
@@ -204,6 +212,7 @@ class HSVParticleDetector(Detector):
                 continue
             found, _ = find_candidates(to_hsv(win.crop(image)), self._spec[name].hsv_ranges,
                                        win.offset, diameter_px=self.diameter_px, image=image,
+                                       interior_edges=win.interior_edges(self.image_size),
                                        camera=self.camera)
             near = [c for c in found if np.hypot(*(c.uv - uv)) <= max(c.radius, dmin / 2)]
             if near:
