@@ -57,12 +57,13 @@ def test_every_promised_entity_is_there(recording):
     reader, keys, _ = recording
     entities = set(reader.store().schema().entity_paths())
     promised = {"/" + paths.CAMERA_IMAGE, "/" + paths.UNDISTORTED_IMAGE,
-                "/" + paths.WORLD_ENCODER_ARM, "/" + paths.CAMERA_ENCODER, "/" + paths.EVENTS,
+                "/" + paths.WORLD_ENCODER_ARM, "/" + paths.CAMERA_ENCODER,
                 "/joints/joint1/encoder", "/joints/joint2/encoder"}
     for k in keys:
         promised |= {f"/camera/{k}/markers", f"/camera/{k}/tracks/tip", f"/world/{k}/arm",
                      f"/joints/joint1/{k}", f"/joints/joint2/{k}", f"/errors/joint1/{k}",
-                     f"/errors/joint2/{k}", f"/errors/tip_mm/{k}", f"/status/{k}/tip"}
+                     f"/errors/joint2/{k}", f"/errors/tip_mm/{k}", f"/status/{k}/tip",
+                     f"/events/{k}"}
     # promised.add(f"/camera/{keys[1]}/particles/tip")  # the particle filter shows its particles
     promised.add(f"/joints/joint1/{keys[0]}/predicted")  # coasting through the out-of-view frame
     assert promised <= entities, promised - entities
@@ -121,3 +122,13 @@ def test_errors_series_agree_with_the_evaluation(recording):
 def test_the_blueprint_reaches_the_file(recording):
     reader, _, _ = recording
     assert reader.blueprints()
+
+
+def test_gap_frames_say_their_cause(recording):
+    reader, keys, _ = recording
+    gaps = _rows(reader, f"/events/{keys[0]}/gaps")
+    texts = [t for t in gaps.column("TextLog:text").to_pylist()]
+    texts = [t[0] if isinstance(t, list) else t for t in texts]
+    frames = [int(t.split(":")[0].split()[1]) for t in texts]
+    assert frames == [3]  # only the frame where the arm leaves the view
+    assert "outside view" in texts[0] and "encoders put" in texts[0]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
@@ -115,7 +116,7 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
 
         try:
             with click.progressbar(length=n, label=f"{command} {session.name}",
-                                   item_show_func=lambda _: rate(), file=click.get_text_stream("stderr"),
+                                   item_show_func=lambda _: rate(), file=sys.stderr,
                                    show_pos=True) as bar:
                 def progress(_):
                     done[0] += 1

@@ -1,5 +1,22 @@
 """Evaluation: errors against the encoders, summaries, gaps and reports."""
 
 from .errors import ErrorStats, joint_errors_deg, tip_error_mm
+from .gaps import CAUSES, Gap, encoder_visibility, find_gaps, trace_gaps
+from .report import format_report, report_rows
+from .summary import PipelineSummary, format_summary_table, summarize
 
-__all__ = ["ErrorStats", "joint_errors_deg", "tip_error_mm"]
+__all__ = [
+    "CAUSES",
+    "ErrorStats",
+    "Gap",
+    "PipelineSummary",
+    "encoder_visibility",
+    "find_gaps",
+    "format_report",
+    "format_summary_table",
+    "joint_errors_deg",
+    "report_rows",
+    "summarize",
+    "tip_error_mm",
+    "trace_gaps",
+]

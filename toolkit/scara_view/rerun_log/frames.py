@@ -16,6 +16,7 @@ import numpy as np
 import rerun as rr
 
 from ..evaluation.errors import joint_errors_deg, tip_error_mm
+from ..evaluation.gaps import encoder_visibility, frame_cause
 from ..geometry.camera import CameraModel
 from ..geometry.kinematics import forward_kinematics
 from ..geometry.plane import PlaneHomography
@@ -165,14 +166,33 @@ class ReplayLogger:
                 rec.log(paths.UNDISTORTED_IMAGE,
                         rr.EncodedImage(contents=_jpeg(und, 80), media_type="image/jpeg"))
         self._log_encoder(enc)
+        in_view = None
+        if self.camera is not None and self.plane is not None and np.isfinite(enc).all():
+            in_view = encoder_visibility(enc[None], self.manifest.link_lengths_mm, self.camera,
+                                         self.plane)[0]
         for key, est in zip(self.keys, estimates, strict=True):
             self._log_pipeline(key, est, enc)
             for text in est.events:
                 level = "WARN" if ("lost" in text or "skipped" in text) else "INFO"
-                rec.log(paths.EVENTS, rr.TextLog(f"[{key}] frame {frame.index}: {text}", level=level))
+                rec.log(paths.events(key), rr.TextLog(f"frame {frame.index}: {text}", level=level))
+            if est.status != "measured":
+                self._log_gap(key, est, in_view)
         if not frame.ok:
             rec.log(paths.EVENTS, rr.TextLog(f"frame {frame.index} skipped: {frame.error}",
                                              level="ERROR"))
+
+    def _log_gap(self, key: str, est: FrameEstimate, in_view) -> None:
+        """One line per frame without a measurement: its cause and each missing marker's reason."""
+        cause = frame_cause(est.status, {n: m.status for n, m in est.markers.items()},
+                            {n: m.reason for n, m in est.markers.items()}, in_view=in_view)
+        missing = [f"{n} {m.status}: {m.reason or '-'}" for n, m in est.markers.items()
+                   if m.status != "measured"]
+        if in_view is not None and not np.all(in_view):
+            names = [m.name for m, v in zip(self.manifest.markers, in_view, strict=True) if not v]
+            missing.append(f"encoders put {', '.join(names)} outside the view")
+        self.rec.log(paths.gap_events(key),
+                     rr.TextLog(f"frame {est.index}: {est.status} ({cause}); " + "; ".join(missing),
+                                level="WARN"))
 
     def _log_encoder(self, enc: np.ndarray) -> None:
         rec = self.rec

@@ -19,7 +19,9 @@
     errors/<joint>/<pipeline>         estimate - encoder, degrees
     errors/tip_mm/<pipeline>          tip position error, mm
     status/<pipeline>/<m>             2 measured, 1 predicted, 0 lost
-    events                            text log: lost, found again, skipped frames
+    events                            text log: frames skipped
+    events/<pipeline>                 marker lost, coasting, found again
+    events/<pipeline>/gaps            each frame without a measurement: its cause
 """
 
 CAMERA = "camera"
@@ -62,3 +64,11 @@ def error(name: str, pipeline: str) -> str:
 
 def status(pipeline: str, marker: str) -> str:
     return f"status/{pipeline}/{marker}"
+
+
+def events(pipeline: str) -> str:
+    return f"events/{pipeline}"
+
+
+def gap_events(pipeline: str) -> str:
+    return f"events/{pipeline}/gaps"
