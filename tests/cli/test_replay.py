@@ -1,0 +1,99 @@
+"""`scara-view replay` and `compare` as a user runs them, on the bundled demo session."""
+
+import csv
+import shutil
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+from rerun.chunk import RrdReader
+
+from scara_view.cli.main import cli
+
+DEMO = Path(__file__).resolve().parents[2] / "sessions" / "demo"
+
+
+@pytest.fixture(scope="module")
+def demo_replay(tmp_path_factory):
+    out = tmp_path_factory.mktemp("replay")
+    rrd, export = out / "demo.rrd", out / "demo.csv"
+    r = CliRunner().invoke(cli, ["replay", str(DEMO), "--save", str(rrd), "--export", str(export)])
+    return r, rrd, export
+
+
+def test_replay_writes_a_recording_an_export_and_a_summary(demo_replay):
+    r, rrd, export = demo_replay
+    assert r.exit_code == 0, r.output
+    assert f"wrote {rrd}" in r.output and "rerun " in r.output
+    assert "joint1" in r.output and "coverage" in r.output
+    rows = list(csv.DictReader(export.open()))
+    assert len(rows) == 40 and [int(x["frame"]) for x in rows] == list(range(40))
+    assert {x["status"] for x in rows} <= {"measured", "predicted", "none"}
+    entities = RrdReader(rrd).store().schema().entity_paths()
+    assert "/camera/image" in entities and "/joints/joint1/contour-kalman" in entities
+
+
+def test_replay_is_accurate_on_the_demo(demo_replay):
+    import numpy as np
+
+    _, _, export = demo_replay
+    truth = {r["file"]: r for r in csv.DictReader((DEMO / "truth" / "frames.csv").open())}
+    errs = []
+    for row in csv.DictReader(export.open()):
+        t = truth[row["file"]]
+        visible = all(t[f"visible_{m}"] == "1" for m in ("base", "elbow", "tip"))
+        if row["status"] == "measured":
+            errs.append([float(row["joint1"]) - float(t["joint1"]),
+                         float(row["joint2"]) - float(t["joint2"])])
+        elif visible:
+            pytest.fail(f"frame {row['frame']} is in view but not measured: {row}")
+        if not visible:
+            assert row["status"] != "measured", row  # never a made-up measurement
+    mae = np.degrees(np.abs(errs)).mean(axis=0)
+    assert mae.max() < 0.3, mae  # calibrated from the session's own photos, with distractors
+
+
+def test_compare_runs_the_papers_pipelines_side_by_side(tmp_path):
+    rrd = tmp_path / "cmp.rrd"
+    r = CliRunner().invoke(cli, ["compare", str(DEMO), "--frames", "0:6", "--save", str(rrd),
+                                 "--no-images"])
+    assert r.exit_code == 0, r.output
+    assert "paper-kf" in r.output and "paper-pf" in r.output
+    reader = RrdReader(rrd)
+    entities = reader.store().schema().entity_paths()
+    assert "/camera/paper-kf/markers" in entities and "/world/paper-pf/arm" in entities
+    assert reader.blueprints()
+
+
+@pytest.mark.parametrize("args, words", [
+    (["replay", "nonesuch-session"], "does not exist"),
+    (["replay", str(DEMO), "-p", "nonesuch+kalman"], "available:"),
+    (["replay", str(DEMO), "-p", "contour"], "preset"),
+    (["replay", str(DEMO), "--frames", "9:3"], "START < STOP"),
+    (["replay", str(DEMO), "--frames", "500:600"], "only 40 frames"),
+])
+def test_bad_input_is_one_line_not_a_traceback(args, words):
+    r = CliRunner().invoke(cli, args)
+    assert r.exit_code != 0
+    assert words in r.output
+    assert "Traceback" not in r.output
+
+
+def test_spawn_without_a_display_says_so(monkeypatch, tmp_path):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    r = CliRunner().invoke(cli, ["replay", str(DEMO), "--frames", "0:2", "--spawn"])
+    assert r.exit_code != 0 and "display" in r.output
+
+
+def test_an_uncalibrated_session_is_tracked_with_a_warning(tmp_path):
+    s = tmp_path / "uncal"
+    shutil.copytree(DEMO, s, ignore=shutil.ignore_patterns("camera.yaml", "plane.yaml"))
+    export = tmp_path / "e.csv"
+    r = CliRunner().invoke(cli, ["replay", str(s), "--frames", "0:3", "--export", str(export),
+                                 "--save", str(tmp_path / "u.rrd")])
+    assert r.exit_code == 0, r.output
+    assert "scara-view calibrate" in r.output
+    rows = list(csv.DictReader(export.open()))
+    assert all(x["status"] == "none" and x["joint1"] == "" for x in rows)
+    assert all(x["u_tip"] != "" for x in rows)  # the pixels are still tracked
