@@ -14,6 +14,7 @@ import argparse
 import shutil
 
 from common import simulated_session
+
 from scara_view.calibration.run import calibrate_session
 from scara_view.evaluation.report import format_report, report_rows
 from scara_view.pipeline.replay import build_pipelines, replay
