@@ -131,8 +131,11 @@ def contour_centre(contour: np.ndarray, method: str = "circle") -> tuple[np.ndar
     """
     pts = contour.reshape(-1, 2).astype(np.float64)
     if method == "circle" and len(pts) >= 6:
-        c, r, _, _ = fit_circle_robust(pts)
-        return c, r + 0.5
+        try:
+            c, r, _, _ = fit_circle_robust(pts)
+            return c, r + 0.5
+        except ValueError:  # degenerate outline: fall back to the enclosing circle
+            method = "enclosing"
     if method == "ellipse" and len(pts) >= 5:
         (cx, cy), (a, b), _ = cv2.fitEllipse(pts.astype(np.float32))
         return np.array([cx, cy]), 0.25 * (a + b) + 0.5
@@ -165,7 +168,10 @@ def refine_limb(image: np.ndarray, uv, radius: float, rounds: int = 1,
         found = limb_points(image, c, r, edge=edge)
         if len(found) < min_points:
             break
-        c2, r2, _, k2 = fit_circle_consensus(found)
+        try:
+            c2, r2, _, k2 = fit_circle_consensus(found)
+        except ValueError:  # degenerate edge points: keep the rough circle
+            break
         if not np.isfinite(c2).all() or np.hypot(*(c2 - c)) > max(2.0, 0.5 * r):
             break
         moved = np.hypot(*(c2 - c))
