@@ -219,3 +219,12 @@ def test_coarse_to_fine_search_matches_full_resolution(markers):
     assert detector(markers, coarse=3).detect(leaf)["elbow"].reason_code == "rejected-shape"
     empty = as_frame(render_frame(SIZE))
     assert detector(markers, coarse=3).detect(empty)["elbow"].reason_code == "no-colour"
+
+
+def test_paper_preset(markers):
+    det = ContourDetector(markers, (960, 720), preset="paper")
+    assert det.centre == "centroid" and det.grow is None
+    assert det.min_area == pytest.approx(900 / 4)
+    assert ContourDetector(markers, SIZE, preset="paper", centre="limb").centre == "limb"
+    with pytest.raises(ValueError, match="preset"):
+        ContourDetector(markers, SIZE, preset="fast")

@@ -152,3 +152,11 @@ def test_options_are_checked(markers):
         HSVParticleDetector(markers, SIZE, n_particles=2)
     with pytest.raises(TypeError, match="unknown options"):
         HSVParticleDetector(markers, SIZE, particles=100)
+
+
+def test_paper_preset_is_one_round_per_frame(markers):
+    det = HSVParticleDetector(markers, SIZE, preset="paper")
+    assert det.iterations == 1 and not det.refine
+    assert HSVParticleDetector(markers, SIZE, preset="paper", iterations=4).iterations == 4
+    with pytest.raises(ValueError, match="preset"):
+        HSVParticleDetector(markers, SIZE, preset="fast")

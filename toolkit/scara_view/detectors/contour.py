@@ -81,6 +81,8 @@ REFERENCE_SIZE = (1920, 1440)
 # about 20-70 px across (the simulator's base marker, nearest the camera, 92 px);
 # the defaults leave a margin either side.
 REFERENCE_DIAMETER_PX = (14.0, 130.0)
+PAPER_MIN_AREA_PX = 900.0  # the paper's smallest marker blob at 1920x1440
+_UNSET = object()
 CENTRE_METHODS = ("limb", "circle", "centroid", "ellipse", "enclosing")
 
 
@@ -418,16 +420,31 @@ class ContourDetector(Detector):
         ``coarse``-th pixel first and each blob found is measured at full
         resolution (`coarse_boxes`); default ``d_min / 6`` (2 at 1920x1440),
         1 searches at full resolution.
+    preset : {'paper'}, optional
+        The paper's measurement: ``centre='centroid'``, ``grow=None`` (plain
+        HSV mask) and ``min_area`` 900 px^2 at 1920x1440, scaled with the
+        image area; options given explicitly win.
     """
 
     name = "contour"
 
     def __init__(self, markers, image_size, camera=None, *, diameter_px=None,
                  min_area: float | None = None, min_circularity: float = 0.7,
-                 centre: str = "limb", open_px: int | None = None,
-                 close_px: int | None = None, grow: tuple[float, float] | None = (0.7, 0.3),
-                 coarse: int | None = None, **options):
+                 centre: str | None = None, open_px: int | None = None,
+                 close_px: int | None = None, grow=_UNSET, coarse: int | None = None,
+                 preset: str | None = None, **options):
         super().__init__(markers, image_size, camera, **options)
+        if preset not in (None, "paper"):
+            raise ValueError(f"unknown contour preset {preset!r}; valid: paper")
+        if preset == "paper":
+            centre = "centroid" if centre is None else centre
+            grow = None if grow is _UNSET else grow
+            if min_area is None:
+                s = image_scale(self.image_size)
+                min_area = PAPER_MIN_AREA_PX * s * s
+        centre = "limb" if centre is None else centre
+        grow = (0.7, 0.3) if grow is _UNSET else grow
+        self.preset = preset
         if centre not in CENTRE_METHODS:
             raise ValueError(f"unknown centre method {centre!r}; valid: {', '.join(CENTRE_METHODS)}")
         self.diameter_px = _check_diameter(diameter_px, image_size)

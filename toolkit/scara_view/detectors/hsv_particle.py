@@ -100,9 +100,9 @@ class HSVParticleDetector(Detector):
         ``(d_min / 3, d_max / 4)`` of `diameter_px` (5 and 25 px at
         1920x1440), so that even a settled cloud keeps covering the whole
         marker rather than collapsing onto part of it.
-    iterations : int
-        Weigh-resample rounds per frame (the paper: 1). More rounds let a
-        fresh cloud settle on the marker within the frame.
+    iterations : int, optional
+        Weigh-resample rounds per frame; default 3 (the paper: 1). More rounds
+        let a fresh cloud settle on the marker within the frame.
     diameter_px : (float, float), optional
         Expected marker diameters; sets the cluster radius and the coarse
         acquisition search. Default as the contour detector's.
@@ -113,14 +113,24 @@ class HSVParticleDetector(Detector):
         detector's limb fit in a small window around it. The weighted mean
         favours a sphere's lit side (several pixels on hard-lit spheres); the
         refined centre does not. Default False.
+    preset : {'paper'}, optional
+        The paper's filter: one weigh-resample round per frame (unless
+        `iterations` is given), no refinement.
     """
 
     name = "hsv-particle"
 
     def __init__(self, markers, image_size, camera=None, *, n_particles: int = 500,
-                 spread: float | None = None, sigma_px=None, iterations: int = 3,
-                 diameter_px=None, seed: int = 0, refine: bool = False, **options):
+                 spread: float | None = None, sigma_px=None, iterations: int | None = None,
+                 diameter_px=None, seed: int = 0, refine: bool | None = None,
+                 preset: str | None = None, **options):
         super().__init__(markers, image_size, camera, **options)
+        if preset not in (None, "paper"):
+            raise ValueError(f"unknown hsv-particle preset {preset!r}; valid: paper")
+        if iterations is None:
+            iterations = 1 if preset == "paper" else 3
+        refine = False if refine is None else refine
+        self.preset = preset
         if int(n_particles) < 10:
             raise ValueError(f"n_particles must be at least 10, got {n_particles}")
         if int(iterations) < 1:
