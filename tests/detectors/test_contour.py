@@ -168,7 +168,7 @@ def test_options_are_checked(markers):
         ContourDetector(markers, SIZE, colour="green")
     with pytest.raises(ValueError, match="centre method"):
         ContourDetector(markers, SIZE, centre="median")
-    with pytest.raises(ValueError, match="diameter_px"):
+    with pytest.raises(ValueError, match="diameters"):
         ContourDetector(markers, SIZE, diameter_px=(30, 10))
 
 
@@ -228,3 +228,9 @@ def test_paper_preset(markers):
     assert ContourDetector(markers, SIZE, preset="paper", centre="limb").centre == "limb"
     with pytest.raises(ValueError, match="preset"):
         ContourDetector(markers, SIZE, preset="fast")
+
+
+def test_flat_diameter_options_for_pipeline_specs(markers):
+    det = ContourDetector(markers, (1920, 1440), min_diameter_px=20, max_diameter_px=90)
+    assert det.diameter_px == (20.0, 90.0)
+    assert ContourDetector(markers, (1920, 1440), max_diameter_px=90).diameter_px[0] == 14.0

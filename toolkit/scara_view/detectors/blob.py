@@ -92,8 +92,8 @@ class BlobDetector(Detector):
         Blob response threshold; default per method (`DEFAULT_THRESHOLD`).
     num_sigma : int
         Scales tried by LoG and DoH.
-    diameter_px, min_area, min_circularity, centre
-        Of the full-scale refinement; as the contour detector's.
+    diameter_px, min_diameter_px, max_diameter_px, min_area, min_circularity, centre
+        Of the blob sizes and the full-scale refinement; as the contour detector's.
     """
 
     name = "blob"
@@ -101,7 +101,9 @@ class BlobDetector(Detector):
     def __init__(self, markers, image_size, camera=None, *, method: str = "log",
                  scale: float | None = None, threshold: float | None = None,
                  num_sigma: int = 6, diameter_px=None, min_area: float | None = None,
-                 min_circularity: float = 0.7, centre: str = "limb", **options):
+                 min_circularity: float = 0.7, centre: str = "limb",
+                 min_diameter_px: float | None = None,
+                 max_diameter_px: float | None = None, **options):
         super().__init__(markers, image_size, camera, **options)
         if method not in METHODS:
             raise ValueError(f"unknown blob method {method!r}; valid: {', '.join(METHODS)}")
@@ -112,7 +114,8 @@ class BlobDetector(Detector):
             raise ValueError(f"scale must be in (0, 1], got {scale}")
         self.threshold = threshold
         self.num_sigma = int(num_sigma)
-        self.diameter_px = _check_diameter(diameter_px, self.image_size)
+        self.diameter_px = _check_diameter(diameter_px, self.image_size, min_diameter_px,
+                                           max_diameter_px)
         self.min_area = min_area
         self.min_circularity = float(min_circularity)
         self.centre = centre

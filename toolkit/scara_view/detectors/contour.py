@@ -400,7 +400,9 @@ class ContourDetector(Detector):
     markers, image_size, camera
         See `Detector`.
     diameter_px : (float, float), optional
-        Accepted apparent marker diameters in pixels; default
+        Accepted apparent marker diameters in pixels (or the flat options
+        ``min_diameter_px``, ``max_diameter_px``, which a pipeline spec such
+        as ``contour(min_diameter_px=20)`` can pass); default
         `default_diameter_px` (14-130 px at 1920x1440, scaled with the image).
     min_area : float, optional
         Smallest blob area in px^2; default half the smallest disc. The paper
@@ -432,7 +434,8 @@ class ContourDetector(Detector):
                  min_area: float | None = None, min_circularity: float = 0.7,
                  centre: str | None = None, open_px: int | None = None,
                  close_px: int | None = None, grow=_UNSET, coarse: int | None = None,
-                 preset: str | None = None, **options):
+                 preset: str | None = None, min_diameter_px: float | None = None,
+                 max_diameter_px: float | None = None, **options):
         super().__init__(markers, image_size, camera, **options)
         if preset not in (None, "paper"):
             raise ValueError(f"unknown contour preset {preset!r}; valid: paper")
@@ -447,7 +450,8 @@ class ContourDetector(Detector):
         self.preset = preset
         if centre not in CENTRE_METHODS:
             raise ValueError(f"unknown centre method {centre!r}; valid: {', '.join(CENTRE_METHODS)}")
-        self.diameter_px = _check_diameter(diameter_px, image_size)
+        self.diameter_px = _check_diameter(diameter_px, image_size, min_diameter_px,
+                                           max_diameter_px)
         if not 0 <= min_circularity <= 1:
             raise ValueError(f"min_circularity must be in [0, 1], got {min_circularity}")
         self.min_area = min_area
@@ -578,15 +582,21 @@ def drop_out_of_view(cands, why, camera):
     return kept, why
 
 
-def _check_diameter(diameter_px, image_size):
+def _check_diameter(diameter_px, image_size, min_diameter_px=None, max_diameter_px=None):
+    """The ``(min, max)`` diameter range from the options (flat ones for pipeline specs)."""
     if diameter_px is None:
-        return default_diameter_px(image_size)
-    try:
-        lo, hi = (float(x) for x in diameter_px)
-    except (TypeError, ValueError):
-        raise ValueError(f"diameter_px must be (min, max) in pixels, got {diameter_px!r}") from None
+        lo, hi = default_diameter_px(image_size)
+    else:
+        try:
+            lo, hi = (float(x) for x in diameter_px)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"diameter_px must be (min, max) in pixels, got {diameter_px!r}") from None
+    lo = float(min_diameter_px) if min_diameter_px is not None else lo
+    hi = float(max_diameter_px) if max_diameter_px is not None else hi
     if not 0 < lo < hi:
-        raise ValueError(f"diameter_px must be (min, max) with 0 < min < max, got {diameter_px!r}")
+        raise ValueError(f"marker diameters must be (min, max) with 0 < min < max, got "
+                         f"({lo:g}, {hi:g}) px")
     return (lo, hi)
 
 

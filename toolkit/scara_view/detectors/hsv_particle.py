@@ -104,8 +104,9 @@ class HSVParticleDetector(Detector):
         Weigh-resample rounds per frame; default 3 (the paper: 1). More rounds
         let a fresh cloud settle on the marker within the frame.
     diameter_px : (float, float), optional
-        Expected marker diameters; sets the cluster radius and the coarse
-        acquisition search. Default as the contour detector's.
+        Expected marker diameters (or ``min_diameter_px``, ``max_diameter_px``);
+        sets the cluster radius and the coarse acquisition search. Default as
+        the contour detector's.
     seed : int
         Random seed; the same seed gives the same particles.
     refine : bool
@@ -123,7 +124,8 @@ class HSVParticleDetector(Detector):
     def __init__(self, markers, image_size, camera=None, *, n_particles: int = 500,
                  spread: float | None = None, sigma_px=None, iterations: int | None = None,
                  diameter_px=None, seed: int = 0, refine: bool | None = None,
-                 preset: str | None = None, **options):
+                 preset: str | None = None, min_diameter_px: float | None = None,
+                 max_diameter_px: float | None = None, **options):
         super().__init__(markers, image_size, camera, **options)
         if preset not in (None, "paper"):
             raise ValueError(f"unknown hsv-particle preset {preset!r}; valid: paper")
@@ -138,7 +140,8 @@ class HSVParticleDetector(Detector):
         s = image_scale(self.image_size)
         self.n_particles = int(n_particles)
         self.spread = float(spread) if spread is not None else REFERENCE_SPREAD_PX * s
-        self.diameter_px = _check_diameter(diameter_px, self.image_size)
+        self.diameter_px = _check_diameter(diameter_px, self.image_size, min_diameter_px,
+                                           max_diameter_px)
         if sigma_px is None:
             sigma_px = (self.diameter_px[0] / 3, self.diameter_px[1] / 4)
         self.sigma_px = (float(sigma_px[0]), float(sigma_px[1]))
