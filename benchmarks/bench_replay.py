@@ -55,6 +55,7 @@ def run(session: Session, text: str, log: bool, tmp: Path) -> float:
     t0 = time.perf_counter()
     replay(session, pipes, consumers=consumers)
     if rec is not None:
+        logger.close()
         rec.flush()
     dt = time.perf_counter() - t0
     if rec is not None:

@@ -36,6 +36,7 @@ def recording(synth, tmp_path_factory):
         for tr, e in zip(traces, ests, strict=True):
             tr.add(e)
         logger.log_frame(frame, ests, encoder=np.array([a, 0.3]))
+    logger.close()
     rec.flush()
     rec.disconnect()
     enc = np.stack([angles, np.full(N, 0.3)], axis=1)

@@ -128,6 +128,8 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
             if writer is not None:
                 writer.abort()
             raise
+        finally:
+            logger.close()
         if writer is not None:
             writer.close()
         elapsed = time.perf_counter() - t0

@@ -8,7 +8,9 @@ images.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import queue
+import threading
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -63,6 +65,49 @@ class ReplayResult:
     skipped: list[tuple[int, str]]  # frames that could not be decoded
 
 
+_DONE = object()
+
+
+def prefetch(frames: Iterator, depth: int = 2) -> Iterator:
+    """Read and decode frames in a background thread, at most `depth` ahead.
+
+    JPEG decoding releases the GIL, so on two cores the next frame decodes
+    while this one is processed. Memory stays bounded: `depth` frames.
+    An exception in the reader is raised in the consumer.
+    """
+    q: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+
+    def reader():
+        try:
+            for f in frames:
+                while not stop.is_set():
+                    try:
+                        q.put(f, timeout=0.1)
+                        break
+                    except queue.Full:
+                        continue
+                if stop.is_set():
+                    return
+            q.put(_DONE)
+        except BaseException as e:  # handed to the consumer
+            q.put(e)
+
+    t = threading.Thread(target=reader, name="scara-view-frames", daemon=True)
+    t.start()
+    try:
+        while True:
+            item = q.get()
+            if item is _DONE:
+                return
+            if isinstance(item, BaseException):
+                raise item
+            yield item
+    finally:
+        stop.set()
+        t.join(timeout=5)
+
+
 def build_pipelines(session: Session, specs: Sequence[PipelineSpec], **kwargs) -> list[Pipeline]:
     """Instantiate pipelines for a session (calibration and annotations from the session)."""
     ann = session.annotations if any(s.detector == "annotations" for s in specs) else None
@@ -90,7 +135,7 @@ def replay(session: Session, pipelines: Sequence[Pipeline], *, start: int = 0,
     enc_all = session.encoder_angles()
     encoder_rows = []
     skipped = []
-    for frame in session.frames(start, stop, step):
+    for frame in prefetch(session.frames(start, stop, step)):
         enc = enc_all[frame.index]
         encoder_rows.append(enc)
         estimates = [p.step(frame) for p in pipelines]

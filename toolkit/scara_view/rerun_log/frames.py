@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 
 import cv2
 import numpy as np
@@ -91,6 +92,8 @@ class ReplayLogger:
         self.log_images = log_images
         self.history = {(k, m.name): deque(maxlen=history) for k in self.keys
                         for m in manifest.markers}
+        self._pool: ThreadPoolExecutor | None = None
+        self._pending: Future | None = None
         self._particles_shown: set[tuple[str, str]] = set()
         self._ellipse_shown: set[tuple[str, str]] = set()
         self._und_size = None
@@ -162,9 +165,7 @@ class ReplayLogger:
             data = frame.encoded if frame.encoded is not None else _jpeg(frame.image)
             rec.log(paths.CAMERA_IMAGE, rr.EncodedImage(contents=data, media_type="image/jpeg"))
             if self.undistort_every and frame.index % self.undistort_every == 0:
-                und = self.camera.undistort_image(frame.image, self._und_size)
-                rec.log(paths.UNDISTORTED_IMAGE,
-                        rr.EncodedImage(contents=_jpeg(und, 80), media_type="image/jpeg"))
+                self._undistort_async(frame)
         self._log_encoder(enc)
         in_view = None
         if self.camera is not None and self.plane is not None and np.isfinite(enc).all():
@@ -180,6 +181,40 @@ class ReplayLogger:
         if not frame.ok:
             rec.log(paths.EVENTS, rr.TextLog(f"frame {frame.index} skipped: {frame.error}",
                                              level="ERROR"))
+
+    # -- the undistorted frame, on a worker thread ----------------------------
+    def _undistort_async(self, frame: Frame) -> None:
+        """Undistort and encode on a worker thread (OpenCV releases the GIL), one frame in flight.
+
+        Rerun's time is per thread, so the worker sets the frame's time itself.
+        """
+        if self._pending is not None:
+            self._pending.result()  # at most one frame waits: memory stays bounded
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(1, thread_name_prefix="scara-view-undistort")
+        self._pending = self._pool.submit(self._log_undistorted, frame.index, frame.t, frame.image)
+
+    def _log_undistorted(self, index: int, t: float, image: np.ndarray) -> None:
+        und = self.camera.undistort_image(image, self._und_size)
+        self.rec.set_time("frame", sequence=index)
+        self.rec.set_time("time", duration=float(t))
+        self.rec.log(paths.UNDISTORTED_IMAGE,
+                     rr.EncodedImage(contents=_jpeg(und, 80), media_type="image/jpeg"))
+
+    def close(self) -> None:
+        """Wait for the last undistorted frame; call before the recording is closed."""
+        if self._pending is not None:
+            self._pending.result()
+            self._pending = None
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
 
     def _log_gap(self, key: str, est: FrameEstimate, in_view) -> None:
         """One line per frame without a measurement: its cause and each missing marker's reason."""
