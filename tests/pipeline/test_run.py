@@ -36,7 +36,9 @@ def test_angles_follow_the_truth_on_a_sweep(synth, text):
 def test_paper_kf_lags_on_a_sweep_and_settles_when_still(synth):
     # The paper's filter (A = I4, Q = 0.1 I4, R = 0.1 I2) has a steady-state gain of ~0.62:
     # on a sweep its posterior trails the measurement; on a still arm it converges.
-    p = _pipeline(synth, "paper-kf")
+    # (the paper's detector, contours >= 900 px^2 at 1920x1440, loses the far tip of these
+    # 960x720 frames: its filter is tested on the project's detector)
+    p = _pipeline(synth, "contour+kalman(preset=paper)")
     j1, j2 = _sweep()
     lag = []
     for i, (a, b) in enumerate(zip(j1, j2, strict=True)):

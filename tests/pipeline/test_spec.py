@@ -6,8 +6,10 @@ from scara_view.pipeline.spec import PRESETS, parse_pipeline
 def test_presets_are_the_papers_pipelines():
     kf = parse_pipeline("paper-kf")
     assert (kf.detector, kf.tracker, kf.tracker_options) == ("contour", "kalman", {"preset": "paper"})
+    assert kf.detector_options == {"preset": "paper"}  # centroid of the plain mask
     pf = parse_pipeline("paper-pf")
-    assert (pf.detector, pf.tracker) == ("hsv-particle", "none")
+    assert (pf.detector, pf.tracker, pf.detector_options) == ("hsv-particle", "none",
+                                                              {"preset": "paper"})
     assert parse_pipeline("default") is PRESETS["default"]
 
 

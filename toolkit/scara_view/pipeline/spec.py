@@ -47,11 +47,14 @@ class PipelineSpec:
 
 
 PRESETS: dict[str, PipelineSpec] = {
-    # The paper's Kalman pipeline: HSV contours, A = I4, Q = 0.1 I4, R = 0.1 I2, base assumed fixed.
-    "paper-kf": PipelineSpec("paper-kf", "contour", "kalman",
+    # The paper's Kalman pipeline: plain HSV masks, circular contours >= 900 px^2 (at 1920x1440),
+    # their centroid; A = I4, Q = 0.1 I4, R = 0.1 I2; the base assumed fixed.
+    "paper-kf": PipelineSpec("paper-kf", "contour", "kalman", detector_options={"preset": "paper"},
                              tracker_options={"preset": "paper"}, base="origin"),
-    # The paper's particle-filter pipeline: the HSV particle filter is its own tracker.
-    "paper-pf": PipelineSpec("paper-pf", "hsv-particle", "none", base="origin"),
+    # The paper's particle-filter pipeline: Eq. 17 weights, one round per frame, weighted mean;
+    # the particle filter is its own tracker.
+    "paper-pf": PipelineSpec("paper-pf", "hsv-particle", "none", detector_options={"preset": "paper"},
+                             base="origin"),
     # The project's default: sub-pixel contour centres, constant-velocity Kalman with a gate.
     "default": PipelineSpec("contour+kalman", "contour", "kalman", base="fixed"),
 }
