@@ -30,7 +30,10 @@ def plugins():
             except Exception as e:  # a broken third-party plugin must not hide the others
                 click.echo(f"  {name:<14} (cannot be loaded: {type(e).__name__}: {e})")
     click.echo("presets:")
+    def part(name, opts):
+        text = ", ".join(f"{k}={v}" for k, v in opts.items())
+        return f"{name}({text})" if text else name
+
     for name, spec in PRESETS.items():
-        opts = ", ".join(f"{k}={v}" for k, v in spec.tracker_options.items())
-        click.echo(f"  {name:<14} {spec.detector}+{spec.tracker}"
-                   f"{f'({opts})' if opts else ''}, base {spec.base}")
+        click.echo(f"  {name:<14} {part(spec.detector, spec.detector_options)}+"
+                   f"{part(spec.tracker, spec.tracker_options)}, base {spec.base}")
