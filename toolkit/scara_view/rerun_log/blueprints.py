@@ -69,7 +69,7 @@ def replay_blueprint(key: str, image_size=None) -> rrb.Blueprint:
             ),
             column_shares=[3, 2],
         ),
-        rrb.TimePanel(state="expanded", timeline="frame"),
+        rrb.TimePanel(state="collapsed", timeline="frame"),
         collapse_panels=True,
     )
 
@@ -91,7 +91,7 @@ def compare_blueprint(keys: Sequence[str], image_size=None) -> rrb.Blueprint:
             ),
             row_shares=[3, 2],
         ),
-        rrb.TimePanel(state="expanded", timeline="frame"),
+        rrb.TimePanel(state="collapsed", timeline="frame"),
         collapse_panels=True,
     )
 

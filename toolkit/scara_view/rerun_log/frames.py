@@ -294,7 +294,7 @@ class ReplayLogger:
             ell = _ellipse(me.uv, me.track.cov)
             if ell is not None:
                 self.rec.log(path, rr.LineStrips2D([ell], colors=[STATUS_COLOUR["predicted"]],
-                                                   labels=[f"{name} predicted"]))
+                                                   labels=[f"{name} 2-sigma"], show_labels=False))
                 self._ellipse_shown.add((key, name))
                 return
         if shown:
