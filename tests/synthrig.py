@@ -8,34 +8,12 @@ import pytest
 from scara_view.detectors.synthetic import GREEN_BGR, RED_BGR, Sphere, render_frame
 from scara_view.geometry import PlaneHomography
 from scara_view.session.frames import Frame
+from scara_view.session.handmade import CONTRACT_MANIFEST
 from scara_view.session.manifest import load_manifest
 from scara_view.simulate.rig import Rig, camera_model
 
-MANIFEST = """
-format = 1
-[session]
-name = "synthetic"
-[camera]
-model = "fisheye"
-fps = 1.0
-[arm]
-link_lengths_mm = [350.0, 260.0]
-[[markers]]
-name = "base"
-role = "base"
-diameter_mm = 25.0
-hsv_ranges = [[[40, 70, 50], [85, 255, 255]]]
-[[markers]]
-name = "elbow"
-role = "elbow"
-diameter_mm = 25.0
-hsv_ranges = [[[40, 70, 50], [85, 255, 255]]]
-[[markers]]
-name = "tip"
-role = "tip"
-diameter_mm = 25.0
-hsv_ranges = [[[0, 90, 60], [10, 255, 255]], [[170, 90, 60], [179, 255, 255]]]
-"""
+# The contract's own example manifest: the synthetic spheres pass its HSV ranges.
+MANIFEST = CONTRACT_MANIFEST
 
 
 class SyntheticRig:

@@ -10,7 +10,7 @@ from ..rerun_log.blueprints import compare_blueprint
 from ..rerun_log.sinks import output_options
 from ..session.session import Session
 from .main import friendly_errors
-from .replay import pipeline_options, resolve_specs, run_and_log
+from .replay import frame_options, pipeline_options, resolve_specs, run_and_log
 
 DEFAULT = ("paper-kf", "paper-pf")
 
@@ -18,14 +18,7 @@ DEFAULT = ("paper-kf", "paper-pf")
 @click.command("compare")
 @click.argument("session", type=click.Path(exists=True, file_okay=False, path_type=Path))
 @pipeline_options
-@click.option("--frames", metavar="START:STOP[:STEP]", help="Compare only these frames.")
-@click.option("--export", type=click.Path(dir_okay=False, path_type=Path),
-              help="Write every pipeline's estimates to this CSV (one row per frame and pipeline).")
-@click.option("--undistort-every", default=0, show_default=True, metavar="N",
-              type=click.IntRange(min=0), help="Log the undistorted frame every N-th frame (0: never).")
-@click.option("--undistort-scale", default=0.5, show_default=True, type=click.FloatRange(0.05, 1.0),
-              help="Size of the logged undistorted frame relative to the raw frame.")
-@click.option("--no-images", is_flag=True, help="Do not log camera images.")
+@frame_options(undistort_every=0)
 @output_options
 @friendly_errors
 def compare(session, pipelines, presets, frames, export, undistort_every, undistort_scale,

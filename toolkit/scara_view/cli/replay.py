@@ -153,18 +153,35 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
     return result, summaries
 
 
+def frame_options(undistort_every: int):
+    """``--frames --export --undistort-* --no-images``, shared by replay and compare."""
+
+    def deco(fn):
+        for opt in reversed([
+            click.option("--frames", metavar="START:STOP[:STEP]",
+                         help="Only these frames, e.g. 0:40 or ::2."),
+            click.option("--export", type=click.Path(dir_okay=False, path_type=Path),
+                         help="Write the estimates to this CSV (the session format's export "
+                              "columns; one row per frame and pipeline)."),
+            click.option("--undistort-every", default=undistort_every, show_default=True,
+                         metavar="N", type=click.IntRange(min=0),
+                         help="Log the undistorted frame every N-th frame (0: never)."),
+            click.option("--undistort-scale", default=0.5, show_default=True,
+                         type=click.FloatRange(0.05, 1.0),
+                         help="Size of the logged undistorted frame relative to the raw frame."),
+            click.option("--no-images", is_flag=True,
+                         help="Do not log camera images (small recordings)."),
+        ]):
+            fn = opt(fn)
+        return fn
+
+    return deco
+
+
 @click.command("replay")
 @click.argument("session", type=click.Path(exists=True, file_okay=False, path_type=Path))
 @pipeline_options
-@click.option("--frames", metavar="START:STOP[:STEP]", help="Replay only these frames, e.g. 0:40 or ::2.")
-@click.option("--export", type=click.Path(dir_okay=False, path_type=Path),
-              help="Write the estimates to this CSV (the session format's export columns).")
-@click.option("--undistort-every", default=1, show_default=True, metavar="N",
-              type=click.IntRange(min=0),
-              help="Log the undistorted frame every N-th frame (0: never).")
-@click.option("--undistort-scale", default=0.5, show_default=True, type=click.FloatRange(0.05, 1.0),
-              help="Size of the logged undistorted frame relative to the raw frame.")
-@click.option("--no-images", is_flag=True, help="Do not log camera images (small recordings).")
+@frame_options(undistort_every=1)
 @output_options
 @friendly_errors
 def replay_cmd(session, pipelines, presets, frames, export, undistort_every, undistort_scale,
