@@ -8,10 +8,12 @@ the SDK's own ``serve_grpc`` / ``serve_web_viewer`` bind every interface.
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import functools
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -96,6 +98,19 @@ def _start_local_server() -> tuple[subprocess.Popen, str, str]:
     return proc, grpc, f"http://127.0.0.1:{web_port}/?url={grpc}"
 
 
+def _stop_server(proc: subprocess.Popen) -> None:
+    """Stop the viewer and its children (it runs in its own process group)."""
+    if proc.poll() is not None:
+        return
+    try:
+        os.killpg(proc.pid, signal.SIGTERM)
+        proc.wait(5)
+    except (ProcessLookupError, PermissionError):
+        pass
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+
+
 def default_rrd(session_name: str, command: str) -> Path:
     return Path.cwd() / f"{session_name}-{command}.rrd"
 
@@ -136,6 +151,9 @@ def open_recording(output: Output, *, recording_name: str, default_path: Path,
     server = None
     if output.serve:
         server, grpc, web = _start_local_server()
+        atexit.register(_stop_server, server)
+        # A SIGTERM (kill, a CI timeout) must stop the viewer too, not orphan it.
+        signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
         sinks.append(rr.GrpcSink(grpc))
         echo(f"web viewer: {web}")
     if output.connect:
@@ -144,18 +162,23 @@ def open_recording(output: Output, *, recording_name: str, default_path: Path,
         rr.spawn(connect=False, recording=rec)
         sinks.append(rr.GrpcSink())
     rr.set_sinks(*sinks, default_blueprint=blueprint, recording=rec)
+    ok = False
     try:
         yield rec
+        ok = True
     finally:
         rec.flush()
-        if path is not None:
+        if path is not None and ok:
             echo(f"wrote {path}  (open it with: rerun {path})")
         if server is not None:
-            echo("serving on 127.0.0.1; press Ctrl-C to stop")
             try:
-                server.wait()
+                if ok:
+                    echo("serving on 127.0.0.1; press Ctrl-C to stop")
+                    server.wait()
             except KeyboardInterrupt:
                 pass
             finally:
-                server.terminate()
-        rec.disconnect()
+                rec.disconnect()  # before the server goes, so nothing is sent to a closed port
+                _stop_server(server)
+        else:
+            rec.disconnect()
