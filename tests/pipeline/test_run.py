@@ -98,3 +98,15 @@ def test_without_calibration_pixels_are_tracked_but_no_angles(synth):
     assert est.status == "none" and np.isnan(est.joint1)
     uv = synth.true_pixels(0.2, 0.2)
     assert np.linalg.norm(est.markers["tip"].uv - uv[2]) < 3
+
+
+@pytest.mark.parametrize("base", ["detected", "origin"])
+def test_base_modes(synth, base):
+    p = _pipeline(synth, f"contour+kalman(base={base})")
+    assert ("base" in p.tracked) == (base == "detected")
+    for i, a in enumerate(np.radians([0, 15, 30])):
+        est = p.step(synth.frame(i, a, -0.2, seed=i))
+        assert est.status == "measured"
+        assert abs(np.degrees(est.joint1 - a)) < 0.3
+        assert est.markers["base"].status == "measured"
+        assert np.linalg.norm(est.markers["base"].world) < 3  # at the world origin, mm
