@@ -110,3 +110,20 @@ def test_base_modes(synth, base):
         assert abs(np.degrees(est.joint1 - a)) < 0.3
         assert est.markers["base"].status == "measured"
         assert np.linalg.norm(est.markers["base"].world) < 3  # at the world origin, mm
+
+
+def test_a_rough_calibration_needs_a_wider_tolerance(synth):
+    # A plane homography 10 % off in scale puts the elbow ~32 mm off its circle.
+    from scara_view.geometry import PlaneHomography
+
+    H = synth.plane.world_to_normalized @ np.diag([1.10, 1.10, 1.0])
+    rough = PlaneHomography(H)
+    strict = Pipeline(parse_pipeline("default"), synth.manifest, synth.size, camera=synth.camera,
+                      plane=rough)
+    loose = Pipeline(parse_pipeline("contour+kalman(tol_mm=60)"), synth.manifest, synth.size,
+                     camera=synth.camera, plane=rough)
+    frame = synth.frame(0, 0.3, 0.4)
+    est = strict.step(frame)
+    assert est.status == "none"
+    assert "tol_mm=" in est.markers["elbow"].reason or "tol_mm=" in est.markers["tip"].reason
+    assert loose.step(frame).status == "measured"

@@ -19,6 +19,8 @@ def test_detector_plus_tracker_with_options():
     assert s.detector_options == {"method": "dog", "min_sigma": 2.5}
     assert s.tracker_options == {"preset": "paper", "gate": None}
     assert s.base == "detected"
+    assert parse_pipeline("contour+kalman(tol_mm=60)").tol_mm == 60.0
+    assert parse_pipeline("contour+kalman").tol_mm is None
     assert "+" not in s.key and "(" not in s.key
 
 
@@ -26,6 +28,7 @@ def test_detector_plus_tracker_with_options():
     ("contour", "preset"),
     ("contour+kalman(preset)", "name=value"),
     ("contour+kalman(base=moving)", "base"),
+    ("contour+kalman(tol_mm=-3)", "tol_mm"),
 ])
 def test_bad_pipelines_say_what_is_valid(text, words):
     with pytest.raises(ValueError, match=words):

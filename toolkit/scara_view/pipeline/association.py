@@ -102,7 +102,8 @@ def choose(obs: MarkerObservation, world: np.ndarray | None, constraint: Constra
                 obs.marker, f"{REJECTED_GEOMETRY}: its only candidate belongs to another marker")
         detail = f"{n} candidate(s), none at the right distance"
         if misfit is not None and np.isfinite(misfit):
-            detail += f" (closest off by {misfit:.0f} mm, allowed {constraint.tol:.0f} mm)"
+            detail += (f" (closest off by {misfit:.0f} mm, allowed {constraint.tol:.0f} mm;"
+                       " tol_mm= raises it for a rough calibration)")
         miss = MarkerObservation.miss(obs.marker, f"{REJECTED_GEOMETRY}: {detail}", **obs.extra)
         miss.candidates, miss.candidate_scores = cands, scores
         return miss

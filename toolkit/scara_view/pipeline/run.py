@@ -72,7 +72,8 @@ class Pipeline:
         self.image_size = tuple(image_size)
         self.roles = {m.role: m.name for m in manifest.markers}
         self.L1, self.L2 = manifest.link_lengths_mm
-        self.tol = geometry_tol_mm if geometry_tol_mm is not None else max(20.0, 0.06 * self.L1)
+        tol = geometry_tol_mm if geometry_tol_mm is not None else spec.tol_mm
+        self.tol = tol if tol is not None else max(20.0, 0.06 * self.L1)
         self.search_sigmas = search_sigmas
         det_cls = plugins.load("detector", spec.detector)
         det_opts = dict(spec.detector_options)

@@ -31,6 +31,10 @@ class PipelineSpec:
         (it never moves) and falls back to the world origin; ``detected``
         uses each frame's detection; ``origin`` takes the world origin of
         the calibration (the paper's assumption).
+    tol_mm : float or None
+        How far (mm) a candidate may lie from where the arm's geometry puts
+        its marker; None: ``max(20 mm, 6 % of L1)``. Raise it for a rough
+        calibration.
     """
 
     name: str
@@ -39,6 +43,7 @@ class PipelineSpec:
     detector_options: dict = field(default_factory=dict)
     tracker_options: dict = field(default_factory=dict)
     base: str = "fixed"
+    tol_mm: float | None = None
 
     @property
     def key(self) -> str:
@@ -113,7 +118,12 @@ def parse_pipeline(text: str) -> PipelineSpec:
             raise ValueError(f"cannot read {part!r} in pipeline {text!r}")
         parts.append((m.group(1), _parse_options(m.group(2) or "", text)))
     (dname, dopts), (tname, topts) = parts
+    # Pipeline-level options may stand with either part.
     base = topts.pop("base", dopts.pop("base", "fixed"))
     if base not in BASE_MODES:
         raise ValueError(f"base={base!r} in {text!r}: must be one of {', '.join(BASE_MODES)}")
-    return PipelineSpec(text, dname, tname, dopts, topts, base)
+    tol = topts.pop("tol_mm", dopts.pop("tol_mm", None))
+    if tol is not None and (isinstance(tol, bool) or not isinstance(tol, (int, float)) or tol <= 0):
+        raise ValueError(f"tol_mm={tol!r} in {text!r}: must be a positive number of millimetres")
+    return PipelineSpec(text, dname, tname, dopts, topts, base,
+                        None if tol is None else float(tol))
