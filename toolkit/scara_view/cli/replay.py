@@ -9,7 +9,9 @@ from pathlib import Path
 import click
 
 from .. import plugins
-from ..evaluation.summary import format_summary_table, summarize
+from ..evaluation.gaps import REJECTED_GEOMETRY
+from ..evaluation.report import report_rows
+from ..evaluation.summary import format_summary_table
 from ..pipeline.export import EstimateWriter
 from ..pipeline.replay import build_pipelines
 from ..pipeline.replay import replay as run_replay
@@ -138,11 +140,8 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
     for idx, why in result.skipped:
         click.secho(f"frame {idx} skipped: {why}", fg="yellow", err=True)
     click.echo(f"{n} frames in {elapsed:.1f} s ({n / elapsed if elapsed else 0:.1f} frames/s)")
-    summaries = []
-    for tr in result.traces:
-        a = tr.arrays()
-        summaries.append(summarize(tr.name, a["status"], a["joints"], a["tip"], result.encoder,
-                                   session.manifest.link_lengths_mm))
+    rows = report_rows(result)
+    summaries = [r.summary for r in rows]
     if session.encoders is None:
         click.echo("no encoders.csv: no errors to report")
         for s in summaries:
@@ -150,6 +149,17 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
                        f"{s.none} none of {s.frames} frames")
     elif not quiet:
         click.echo(format_summary_table(summaries))
+    for r in rows:
+        causes = r.frames_by_cause()
+        if causes:
+            text = ", ".join(f"{c} {k}" for c, k in causes.items())
+            click.echo(f"{r.pipeline}: {len(r.gaps)} gap(s), {r.gap_frames} frame(s) without a "
+                       f"measurement: {text}")
+        if causes.get(REJECTED_GEOMETRY, 0) >= max(2, 0.2 * r.summary.frames):
+            click.secho(
+                f"hint: {r.pipeline} turned many candidates away by the arm's geometry; if the "
+                "calibration is rough, widen the gate, e.g. -p 'contour+kalman(tol_mm=60)' "
+                "(the events in the recording say how far off they were)", fg="yellow", err=True)
     return result, summaries
 
 
