@@ -34,12 +34,13 @@ class SyntheticRig:
         d = np.linalg.norm(np.append(X, 0.0) - self.rig.camera_centre)
         return float(self.camera.K[0, 0] * 12.5 / d)
 
-    def frame(self, index, j1, j2, t=None, blobs=(), seed=0) -> Frame:
+    def frame(self, index, j1, j2, t=None, blobs=(), seed=0, hide=()) -> Frame:
         uv = self.true_pixels(j1, j2)
         X = self.rig.marker_positions(j1, j2)[:, :2]
         spheres = [Sphere(tuple(uv[i]), self.radius_px(X[i]), c)
                    for i, c in enumerate((GREEN_BGR, GREEN_BGR, RED_BGR))
-                   if self.camera.in_view(uv[i], margin=2)[0]]
+                   if self.camera.in_view(uv[i], margin=2)[0]
+                   and ("base", "elbow", "tip")[i] not in hide]
         img = render_frame(self.size, spheres, blobs, seed=seed)
         return Frame(index, f"f{index}.png", float(index if t is None else t), img)
 

@@ -127,3 +127,26 @@ def test_a_rough_calibration_needs_a_wider_tolerance(synth):
     assert est.status == "none"
     assert "tol_mm=" in est.markers["elbow"].reason or "tol_mm=" in est.markers["tip"].reason
     assert loose.step(frame).status == "measured"
+
+
+def test_a_base_never_seen_is_not_made_up(synth):
+    # base=fixed: until the base is detected once, no angle rests on an assumed base.
+    p = _pipeline(synth)
+    est = p.step(synth.frame(0, 0.2, 0.1, hide=("base",)))
+    assert est.markers["base"].status == "lost" and est.markers["base"].reason
+    assert est.status == "none" and np.isnan(est.joint1)
+    assert p.step(synth.frame(1, 0.2, 0.1)).status == "measured"
+    # once located it stays (it never moves), even when hidden later
+    assert p.step(synth.frame(2, 0.25, 0.1, hide=("base",))).status == "measured"
+    # base=origin is the paper's assumption: measured without seeing it
+    q = _pipeline(synth, "paper-kf")
+    assert q.step(synth.frame(0, 0.2, 0.1, hide=("base",))).markers["base"].status == "measured"
+
+
+def test_a_hidden_elbow_is_not_confused_with_the_base(synth):
+    p = _pipeline(synth)
+    p.step(synth.frame(0, 0.3, 0.2))
+    est = p.step(synth.frame(1, 0.3, 0.2, hide=("elbow",)))
+    elbow = est.markers["elbow"]
+    assert elbow.status != "measured"
+    assert "tol_mm" not in elbow.reason  # not a calibration problem

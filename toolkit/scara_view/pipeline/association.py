@@ -99,11 +99,13 @@ def choose(obs: MarkerObservation, world: np.ndarray | None, constraint: Constra
         n = int(len(cands) if exclude is None else (~exclude).sum())
         if n == 0:
             return obs if not obs.found else MarkerObservation.miss(
-                obs.marker, f"{REJECTED_GEOMETRY}: its only candidate belongs to another marker")
+                obs.marker, f"{REJECTED_GEOMETRY}: the only candidates seen belong to another marker")
         detail = f"{n} candidate(s), none at the right distance"
         if misfit is not None and np.isfinite(misfit):
-            detail += (f" (closest off by {misfit:.0f} mm, allowed {constraint.tol:.0f} mm;"
-                       " tol_mm= raises it for a rough calibration)")
+            detail += f" (closest off by {misfit:.0f} mm, allowed {constraint.tol:.0f} mm"
+            # A near miss may be a rough calibration; a far one is another object.
+            detail += ("; tol_mm= raises it for a rough calibration)"
+                       if misfit < 4 * constraint.tol else ")")
         miss = MarkerObservation.miss(obs.marker, f"{REJECTED_GEOMETRY}: {detail}", **obs.extra)
         miss.candidates, miss.candidate_scores = cands, scores
         return miss

@@ -85,9 +85,8 @@ class Pipeline:
         if spec.base == "detected":
             self.tracked.insert(0, self.roles["base"])
         self.tracker = trk_cls(self.tracked, **spec.tracker_options)
-        self._base_sum = np.zeros(2)
+        self._base_sum = np.zeros(2)  # world mm when calibrated, else pixels
         self._base_n = 0
-        self._base_uv = None
         self._last_status: dict[str, str] = {}
         # Search windows are at least a few marker sizes and at most half the frame.
         w, h = self.image_size
@@ -95,17 +94,21 @@ class Pipeline:
         self._window_radius = 0.08 * max(w, h)
 
     # -- base ---------------------------------------------------------------
+    @property
+    def _calibrated(self) -> bool:
+        return self.camera is not None and self.plane is not None
+
     def _base_world(self) -> np.ndarray:
-        if self.spec.base == "origin" or self._base_n == 0:
+        """The base in the world: the mean of its detections, or the origin before any."""
+        if self.spec.base == "origin" or self._base_n == 0 or not self._calibrated:
             return np.zeros(2)
         return self._base_sum / self._base_n
 
     def _base_pixel(self):
-        if self._base_uv is not None:
-            return self._base_uv
-        if self.camera is not None and self.plane is not None:
+        """The base's pixel: from the world position when calibrated, else the mean detection."""
+        if self._calibrated:
             return self.plane.world_to_pixel(self.camera, self._base_world())
-        return None
+        return self._base_sum / self._base_n if self._base_n else None
 
     # -- one frame ----------------------------------------------------------
     def step(self, frame: Frame) -> FrameEstimate:
@@ -157,11 +160,8 @@ class Pipeline:
         if need_base and base_name not in self.tracked:
             b = obs[base_name]
             if b.found:
-                self._base_uv = None
-                if self.camera is not None and self.plane is not None:
-                    self._base_sum += self.plane.pixel_to_world(self.camera, b.uv)
-                else:
-                    self._base_uv = b.uv
+                self._base_sum += (self.plane.pixel_to_world(self.camera, b.uv)
+                                   if self._calibrated else b.uv)
                 self._base_n += 1
         return self._finish(frame, prior, obs, post)
 
@@ -193,6 +193,10 @@ class Pipeline:
         o = obs[elbow_name]
         we = candidates_world(cam, plane, o)
         excl = self._exclude(o, taken.values())
+        if we is not None:
+            # The base's own blob is green too; the elbow is never near the base.
+            near_base = np.linalg.norm(we - B[None, :], axis=1) < max(self.tol, 0.25 * self.L1)
+            excl = near_base if excl is None else (excl | near_base)
         uv, s = pr(elbow_name)
         obs[elbow_name] = choose(o, we, Constraint(B, self.L1, self.tol), uv, s, excl)
         E = None
@@ -233,14 +237,20 @@ class Pipeline:
                 status, uv, reason = tr.status, np.asarray(tr.uv, dtype=np.float64), tr.reason
                 if status != MEASURED and not reason and m.name in obs:
                     reason = obs[m.name].reason
-            else:  # a base that is not tracked: fixed where it is
+            elif self.spec.base == "fixed" and self._base_n == 0:
+                # Never seen: no position is made up for it (base=origin assumes one).
+                tr, uv, status = None, np.full(2, np.nan), LOST
+                o = obs.get(m.name)
+                reason = (o.reason if o is not None and o.reason else "") or "not detected yet"
+            else:  # a base that is not tracked: it does not move
                 uv = self._base_pixel()
                 uv = np.full(2, np.nan) if uv is None else np.asarray(uv, dtype=np.float64)
                 status, reason, tr = (MEASURED if np.all(np.isfinite(uv)) else LOST), "", None
             world = np.full(2, np.nan)
             if cam is not None and plane is not None and np.all(np.isfinite(uv)):
                 world = plane.pixel_to_world(cam, uv)
-            if m.role == "base" and self.spec.base != "detected" and cam is not None and plane is not None:
+            if (m.role == "base" and self.spec.base != "detected" and self._calibrated
+                    and status == MEASURED):
                 world = self._base_world()
             markers[m.name] = MarkerEstimate(m.name, m.role, status, uv, world, reason,
                                              obs.get(m.name), prior.get(m.name), tr)
