@@ -97,3 +97,14 @@ def test_an_uncalibrated_session_is_tracked_with_a_warning(tmp_path):
     rows = list(csv.DictReader(export.open()))
     assert all(x["status"] == "none" and x["joint1"] == "" for x in rows)
     assert all(x["u_tip"] != "" for x in rows)  # the pixels are still tracked
+
+
+@pytest.mark.parametrize("pipeline, words", [
+    ("contour(foo=1)+kalman", "unknown options: foo"),
+    ("contour(min_area=abc)+kalman", "min_area='abc' must be a number"),
+    ("contour+kalman(max_coast=-2)", "max_coast"),
+])
+def test_bad_plugin_options_are_one_line(pipeline, words):
+    r = CliRunner().invoke(cli, ["replay", str(DEMO), "--frames", "0:2", "-p", pipeline])
+    assert r.exit_code == 2, r.output
+    assert words in r.output and "Traceback" not in r.output

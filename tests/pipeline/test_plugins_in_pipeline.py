@@ -50,5 +50,5 @@ def test_a_registered_detector_runs_in_a_pipeline(synth):
 def test_unknown_names_list_the_valid_ones(synth):
     with pytest.raises(ValueError, match="available: .*contour"):
         Pipeline(parse_pipeline("nonesuch+kalman"), synth.manifest, synth.size)
-    with pytest.raises(TypeError, match="unknown options"):
+    with pytest.raises(ValueError, match="unknown options"):
         Pipeline(parse_pipeline("contour(sharpness=3)+kalman"), synth.manifest, synth.size)

@@ -30,8 +30,10 @@ def friendly_errors(fn):
             raise UserError(str(e)) from None
         except FileExistsError as e:
             raise UserError(str(e)) from None
-        except (ValueError, OSError) as e:
-            raise UserError(f"{type(e).__name__}: {e}") from None
+        except ValueError as e:
+            raise UserError(str(e)) from None
+        except OSError as e:
+            raise UserError(f"{e.filename + ': ' if e.filename else ''}{e.strerror or e}") from None
 
     return wrapper
 

@@ -36,6 +36,29 @@ from .spec import PipelineSpec
 BASE_LOCK_FRAMES = 5
 
 
+def check_numeric_options(cls, opts: dict, what: str) -> None:
+    """Turn away a word where a plugin's constructor takes a number (``min_area=abc``).
+
+    A parameter counts as numeric when its default is a number or its
+    annotation names only ``int`` / ``float`` (and ``None``).
+    """
+    import inspect
+
+    try:
+        params = inspect.signature(cls.__init__).parameters
+    except (TypeError, ValueError):
+        return
+    for name, value in opts.items():
+        p = params.get(name)
+        if p is None or value is None or isinstance(value, (int, float)) and not isinstance(value, bool):
+            continue
+        ann = p.annotation if isinstance(p.annotation, str) else getattr(p.annotation, "__name__", "")
+        kinds = {k.strip() for k in str(ann).split("|")} - {"None", ""}
+        numeric_default = isinstance(p.default, (int, float)) and not isinstance(p.default, bool)
+        if (kinds and kinds <= {"int", "float"}) or (not kinds and numeric_default):
+            raise ValueError(f"option {name}={value!r} must be a number")
+
+
 def _sigma(cov) -> float:
     cov = np.asarray(cov, dtype=np.float64)
     if not np.isfinite(cov).all():
@@ -79,12 +102,20 @@ class Pipeline:
         det_opts = dict(spec.detector_options)
         if getattr(det_cls, "uses_annotations", False):
             det_opts.setdefault("annotations", annotations)
-        self.detector = det_cls(manifest.markers, self.image_size, camera, **det_opts)
+        try:
+            check_numeric_options(det_cls, det_opts, f"detector {spec.detector!r}")
+            self.detector = det_cls(manifest.markers, self.image_size, camera, **det_opts)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"pipeline {spec.name!r}: detector {spec.detector!r}: {e}") from None
         trk_cls = plugins.load("tracker", spec.tracker)
         self.tracked = [self.roles["elbow"], self.roles["tip"]]
         if spec.base == "detected":
             self.tracked.insert(0, self.roles["base"])
-        self.tracker = trk_cls(self.tracked, **spec.tracker_options)
+        try:
+            check_numeric_options(trk_cls, spec.tracker_options, f"tracker {spec.tracker!r}")
+            self.tracker = trk_cls(self.tracked, **spec.tracker_options)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"pipeline {spec.name!r}: tracker {spec.tracker!r}: {e}") from None
         self._base_sum = np.zeros(2)  # world mm when calibrated, else pixels
         self._base_n = 0
         self._last_status: dict[str, str] = {}
