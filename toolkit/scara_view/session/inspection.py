@@ -92,7 +92,7 @@ def inspect_session(session: Session, *, decode: bool = True,
     bad: list[str] = []
     other_size: list[str] = []
     if decode:
-        frames = s.frames()
+        frames = s.frames(same_size=False)
         if progress is not None:
             frames = progress(frames, n)
         sizes: dict[tuple[int, int], int] = {}

@@ -140,13 +140,42 @@ class Session:
         return float(self.times[-1] - self.times[0]) if len(self.times) else 0.0
 
     # -- frames -------------------------------------------------------------
-    def frames(self, start: int = 0, stop: int | None = None, step: int = 1) -> Iterator[Frame]:
-        """Stream frames (decoded one at a time). Undecodable frames come with ``error`` set."""
+    def frames(self, start: int = 0, stop: int | None = None, step: int = 1, *,
+               same_size: bool = True) -> Iterator[Frame]:
+        """Stream frames (decoded one at a time).
+
+        Undecodable frames come with ``image=None`` and ``error`` set; so do
+        frames whose size differs from the session's (`image_size`, the first
+        frame's) unless `same_size` is False: every stage downstream assumes
+        one image size.
+        """
+        frames = self._raw_frames(start, stop, step)
+        return self._same_size(frames, from_start=(start == 0 and step == 1)) if same_size else frames
+
+    def _raw_frames(self, start: int = 0, stop: int | None = None, step: int = 1):
         if step < 1:
             raise ValueError(f"step must be at least 1, got {step}")
         if self._video is not None:
             return iter_video(self._video, self.times, start, stop, step)
         return iter_image_files(self.frames_dir, self.files, self.times, start, stop, step)
+
+    def _same_size(self, frames: Iterator[Frame], from_start: bool) -> Iterator[Frame]:
+        size = self.__dict__.get("image_size")  # not decoded twice when streaming from frame 0
+        for f in frames:
+            if size is None:
+                if from_start and f.image is not None:
+                    size = self.__dict__["image_size"] = (f.image.shape[1], f.image.shape[0])
+                elif not from_start:
+                    size = self.image_size
+            if size is None:
+                yield f
+                continue
+            w, h = size
+            if f.image is not None and f.image.shape[:2] != (h, w):
+                fh, fw = f.image.shape[:2]
+                f = Frame(f.index, f.file, f.t, None, None,
+                          f"{f.file}: is {fw}x{fh}, the session's frames are {w}x{h}")
+            yield f
 
     def frame(self, index: int) -> Frame:
         """One frame by index (decoded; ``error`` set when it cannot be)."""
@@ -168,7 +197,7 @@ class Session:
         """
         if self._video_size is not None and min(self._video_size) > 0:
             return self._video_size
-        for frame in self.frames():
+        for frame in self._raw_frames():
             if frame.ok:
                 return frame.image.shape[1], frame.image.shape[0]
         raise SessionError(self.frames_dir if self._video is None else self._video,
