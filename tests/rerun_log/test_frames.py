@@ -133,3 +133,38 @@ def test_gap_frames_say_their_cause(recording):
     frames = [int(t.split(":")[0].split()[1]) for t in texts]
     assert frames == [3]  # only the frame where the arm leaves the view
     assert "outside view" in texts[0] and "encoders put" in texts[0]
+
+
+def test_a_failing_undistortion_is_an_event_not_a_crash(synth, tmp_path, monkeypatch):
+    path = tmp_path / "u.rrd"
+    rec = rr.RecordingStream("und-test")
+    rec.save(path)
+    logger = ReplayLogger(rec, synth.manifest, ["p"], camera=synth.camera, plane=synth.plane)
+
+    def boom(*a, **k):
+        raise RuntimeError("remap exploded")
+
+    monkeypatch.setattr(type(synth.camera), "undistort_image", boom)
+    pipe = Pipeline(parse_pipeline("default"), synth.manifest, synth.size, camera=synth.camera,
+                    plane=synth.plane)
+    from scara_view.session.frames import Frame
+
+    frames = [synth.frame(0, 0.1, 0.1), Frame(1, "f1.png", 1.0, None, error="f1.png: broken")]
+    for f in frames:
+        logger.log_frame(f, [pipe.step(f)], encoder=np.array([0.1, 0.1]))
+    logger.close()  # must not raise
+    rec.flush()
+    rec.disconnect()
+    reader = RrdReader(path)
+    events = _rows(reader, "/events")
+    texts = [t[0] for t in events.column("TextLog:text").to_pylist()]
+    assert any("undistorted view failed" in t for t in texts)
+    assert any("skipped" in t for t in texts)
+    # frame 1 cleared the image: a user does not see frame 0 under frame 1's overlays
+    logged = {}
+    for c in reader.stream().filter(content="/camera/image", is_static=False).to_chunks():
+        b = c.to_record_batch()
+        kind = "image" if any("EncodedImage" in n for n in b.schema.names) else "clear"
+        for f in b.column("frame").to_pylist():
+            logged[f] = kind
+    assert logged == {0: "image", 1: "clear"}

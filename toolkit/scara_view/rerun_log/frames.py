@@ -161,6 +161,10 @@ class ReplayLogger:
         rec.set_time("frame", sequence=frame.index)
         rec.set_time("time", duration=float(frame.t))
         enc = np.full(2, np.nan) if encoder is None else np.asarray(encoder, dtype=np.float64)
+        if not frame.ok and self.log_images:
+            rec.log(paths.CAMERA_IMAGE, rr.Clear(recursive=False))
+            if self.undistort_every:
+                rec.log(paths.UNDISTORTED_IMAGE, rr.Clear(recursive=False))
         if frame.ok and self.log_images:
             data = frame.encoded if frame.encoded is not None else _jpeg(frame.image)
             rec.log(paths.CAMERA_IMAGE, rr.EncodedImage(contents=data, media_type="image/jpeg"))
@@ -195,20 +199,26 @@ class ReplayLogger:
         self._pending = self._pool.submit(self._log_undistorted, frame.index, frame.t, frame.image)
 
     def _log_undistorted(self, index: int, t: float, image: np.ndarray) -> None:
-        und = self.camera.undistort_image(image, self._und_size)
         self.rec.set_time("frame", sequence=index)
         self.rec.set_time("time", duration=float(t))
-        self.rec.log(paths.UNDISTORTED_IMAGE,
-                     rr.EncodedImage(contents=_jpeg(und, 80), media_type="image/jpeg"))
+        try:
+            und = self.camera.undistort_image(image, self._und_size)
+            self.rec.log(paths.UNDISTORTED_IMAGE,
+                         rr.EncodedImage(contents=_jpeg(und, 80), media_type="image/jpeg"))
+        except Exception as e:  # a view must not end the replay: say so in the recording
+            self.rec.log(paths.EVENTS, rr.TextLog(
+                f"frame {index}: undistorted view failed: {type(e).__name__}: {e}", level="ERROR"))
 
     def close(self) -> None:
         """Wait for the last undistorted frame; call before the recording is closed."""
-        if self._pending is not None:
-            self._pending.result()
+        try:
+            if self._pending is not None:
+                self._pending.result()
+        finally:
             self._pending = None
-        if self._pool is not None:
-            self._pool.shutdown()
-            self._pool = None
+            if self._pool is not None:
+                self._pool.shutdown()
+                self._pool = None
 
     def __enter__(self):
         return self
