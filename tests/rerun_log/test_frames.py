@@ -99,7 +99,7 @@ def test_frame_counts_and_types(recording):
     assert und.num_rows == N // 2  # every second frame
     status = _rows(reader, f"/status/{keys[0]}/tip")
     assert status.num_rows == N
-    values = [v[0] for v in status.column("Scalars:scalars").to_pylist()]
+    values = [round(v[0]) for v in status.column("Scalars:scalars").to_pylist()]
     assert values[3] < 2 and values[0] == 2  # not measured while out of view
     j1 = _rows(reader, f"/joints/joint1/{keys[0]}")
     assert j1.num_rows >= N - 1
@@ -113,11 +113,13 @@ def test_errors_series_agree_with_the_evaluation(recording):
     for key, summ in zip(keys, summaries, strict=True):
         err = _rows(reader, f"/errors/joint1/{key}")
         vals = np.array([v[0] for v in err.column("Scalars:scalars").to_pylist()])
+        assert len(vals) == N  # one per frame: NaN where not measured, so lines break at gaps
+        vals = vals[np.isfinite(vals)]
         assert len(vals) == summ.joint1.n  # the measured frames, no more
         np.testing.assert_allclose(vals.mean(), summ.joint1.mean, rtol=1e-6, atol=1e-9)
         tip = _rows(reader, f"/errors/tip_mm/{key}")
         tvals = np.array([v[0] for v in tip.column("Scalars:scalars").to_pylist()])
-        np.testing.assert_allclose(tvals.mean(), summ.tip_mm.mean, rtol=1e-6)
+        np.testing.assert_allclose(np.nanmean(tvals), summ.tip_mm.mean, rtol=1e-6)
 
 
 def test_the_blueprint_reaches_the_file(recording):

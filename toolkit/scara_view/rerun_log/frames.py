@@ -41,6 +41,11 @@ def _weight_colours(w: np.ndarray) -> np.ndarray:
     return (lo + (hi - lo) * w).astype(np.uint8)
 
 
+def _lighter(rgb, amount: float = 0.55) -> tuple[int, int, int]:
+    """Mix a colour with white (joint 2's error beside joint 1's)."""
+    return tuple(int(c + (255 - c) * amount) for c in rgb)
+
+
 def _ellipse(centre, cov, n_sigma=2.0, n=36) -> np.ndarray | None:
     cov = np.asarray(cov, dtype=np.float64)
     if not (np.isfinite(cov).all() and np.all(np.isfinite(centre))):
@@ -96,6 +101,7 @@ class ReplayLogger:
         self._pending: Future | None = None
         self._particles_shown: set[tuple[str, str]] = set()
         self._ellipse_shown: set[tuple[str, str]] = set()
+        self._frame_wh = tuple(camera.image_size if camera is not None else (image_size or (1e9, 1e9)))
         self._und_size = None
         if camera is not None:
             w, h = camera.image_size
@@ -136,7 +142,8 @@ class ReplayLogger:
                         rr.SeriesPoints(colors=[STATUS_COLOUR["predicted"]],
                                         names=[f"{j} {k} (predicted)"], marker_sizes=[2.5]),
                         static=True)
-                rec.log(paths.error(j, k), rr.SeriesLines(colors=[col], names=[f"{j} error {k}"]),
+                shade = col if j == "joint1" else _lighter(col)
+                rec.log(paths.error(j, k), rr.SeriesLines(colors=[shade], names=[f"{j} error {k}"]),
                         static=True)
             rec.log(paths.error("tip_mm", k), rr.SeriesLines(colors=[col], names=[f"tip mm {k}"]),
                     static=True)
@@ -242,8 +249,7 @@ class ReplayLogger:
     def _log_encoder(self, enc: np.ndarray) -> None:
         rec = self.rec
         for j, v in zip(paths.JOINT_NAMES, enc, strict=True):
-            if np.isfinite(v):
-                rec.log(paths.joint(j, "encoder"), rr.Scalars([np.degrees(v)]))
+            rec.log(paths.joint(j, "encoder"), rr.Scalars([np.degrees(v)]))  # NaN: not covered
         if not np.isfinite(enc).all():
             rec.log(paths.WORLD_ENCODER_ARM, rr.Clear(recursive=False))
             if self.camera is not None:
@@ -302,6 +308,8 @@ class ReplayLogger:
         shown = (key, name) in self._ellipse_shown
         if me.status == "predicted" and me.track is not None:
             ell = _ellipse(me.uv, me.track.cov)
+            if ell is not None and np.ptp(ell, axis=0).max() > max(self._frame_wh):
+                ell = None  # wider than the frame: it would say nothing, only clutter
             if ell is not None:
                 self.rec.log(path, rr.LineStrips2D([ell], colors=[STATUS_COLOUR["predicted"]],
                                                    labels=[f"{name} 2-sigma"], show_labels=False))
@@ -346,24 +354,27 @@ class ReplayLogger:
             rec.log(paths.world(key, "markers"), rr.Clear(recursive=False))
 
     def _log_series(self, key: str, est: FrameEstimate, enc: np.ndarray) -> None:
-        """Joint angles on every frame that has them; errors only on measured frames,
-        exactly the frames `evaluation.summary` scores, so plots and tables agree."""
+        """Joint angles and errors on measured frames, exactly the frames `evaluation.summary`
+        scores, so plots and tables agree; NaN elsewhere, so a line does not bridge a gap."""
         rec = self.rec
+        nan = [float("nan")]
         est_j = np.array([est.joint1, est.joint2])
-        # Measured and coasting estimates go to separate series: a tracker's guess
-        # while the arm is out of view must not read as a measurement.
-        source = key if est.status == "measured" else f"{key}/predicted"
-        for j, v in zip(paths.JOINT_NAMES, est_j, strict=True):
-            if np.isfinite(v):
-                rec.log(paths.joint(j, source), rr.Scalars([np.degrees(v)]))
-        if est.status == "measured":
-            for j, e in zip(paths.JOINT_NAMES, joint_errors_deg(est_j, enc), strict=True):
-                if np.isfinite(e):
-                    rec.log(paths.error(j, key), rr.Scalars([e]))
-            if np.isfinite(enc).all() and np.all(np.isfinite(est.tip_world)):
-                tip_err = float(tip_error_mm(est.tip_world, enc, self.manifest.link_lengths_mm))
-                rec.log(paths.error("tip_mm", key), rr.Scalars([tip_err]))
-        for m in self.manifest.markers:
+        measured = est.status == "measured"
+        errs = joint_errors_deg(est_j, enc) if measured else np.full(2, np.nan)
+        for j, v, e in zip(paths.JOINT_NAMES, est_j, errs, strict=True):
+            rec.log(paths.joint(j, key), rr.Scalars([np.degrees(v)] if measured else nan))
+            rec.log(paths.error(j, key), rr.Scalars([e]))
+            if not measured and np.isfinite(v):
+                # A tracker's guess while a marker is out of view must not read as a measurement.
+                rec.log(paths.joint(j, f"{key}/predicted"), rr.Scalars([np.degrees(v)]))
+        tip_err = float("nan")
+        if measured and np.isfinite(enc).all() and np.all(np.isfinite(est.tip_world)):
+            tip_err = float(tip_error_mm(est.tip_world, enc, self.manifest.link_lengths_mm))
+        rec.log(paths.error("tip_mm", key), rr.Scalars([tip_err]))
+        p = self.keys.index(key)
+        for i, m in enumerate(self.manifest.markers):
             me = est.markers.get(m.name)
             if me is not None:
-                rec.log(paths.status(key, m.name), rr.Scalars([paths.STATUS_VALUE[me.status]]))
+                # Offsets keep markers and pipelines from hiding each other on the 2/1/0 levels.
+                value = paths.STATUS_VALUE[me.status] + paths.status_offset(i, p)
+                rec.log(paths.status(key, m.name), rr.Scalars([value]))

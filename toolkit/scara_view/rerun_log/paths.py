@@ -18,7 +18,7 @@
     joints/<joint>/<pipeline>/predicted   while a tracker coasts
     errors/<joint>/<pipeline>         estimate - encoder, degrees
     errors/tip_mm/<pipeline>          tip position error, mm
-    status/<pipeline>/<m>             2 measured, 1 predicted, 0 lost
+    status/<pipeline>/<m>             2 measured, 1 predicted, 0 lost (offset per marker)
     events                            text log: frames skipped
     events/<pipeline>                 marker lost, coasting, found again
     events/<pipeline>/gaps            each frame without a measurement: its cause
@@ -72,3 +72,8 @@ def events(pipeline: str) -> str:
 
 def gap_events(pipeline: str) -> str:
     return f"events/{pipeline}/gaps"
+
+
+def status_offset(marker_index: int, pipeline_index: int) -> float:
+    """Small offset of a status series: base +0.1, elbow 0, tip -0.1; -0.03 per further pipeline."""
+    return 0.1 * (1 - marker_index) - 0.03 * pipeline_index
