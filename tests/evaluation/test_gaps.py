@@ -164,3 +164,11 @@ def test_frame_cause_of_one_frame():
     assert frame_cause("none", st, why) == "rejected by geometry"
     assert frame_cause("none", st, why, in_view=[True, True, False]) == "outside view"
     assert frame_cause(M, {"tip": M}, {"tip": ""}) == ""
+
+
+def test_an_uncalibrated_session_says_so():
+    from scara_view.evaluation.gaps import NO_CALIBRATION, find_gaps
+
+    gaps = find_gaps([0, 1], ["none", "none"], {"tip": ["measured", "measured"]},
+                     {"tip": ["", ""]})
+    assert [g.cause for g in gaps] == [NO_CALIBRATION]

@@ -46,11 +46,12 @@ REJECTED_GEOMETRY = "rejected by geometry"
 REJECTED_SIZE_SHAPE = "rejected size/shape"
 COLOUR_FAILED = "colour test failed"
 NOT_ANNOTATED = "not annotated"
+NO_CALIBRATION = "no calibration"  # every marker tracked, but no plane to put them on
 UNKNOWN = "unknown"
 
 #: Gap causes, most telling first.
 CAUSES = (OUTSIDE_VIEW, FRAME_UNREADABLE, REJECTED_TRACKER, REJECTED_GEOMETRY,
-          REJECTED_SIZE_SHAPE, COLOUR_FAILED, NOT_ANNOTATED, UNKNOWN)
+          REJECTED_SIZE_SHAPE, COLOUR_FAILED, NOT_ANNOTATED, NO_CALIBRATION, UNKNOWN)
 
 #: Reason code (the part of a reason before its first colon) -> cause.
 CODE_CAUSE = {
@@ -241,7 +242,9 @@ def frame_causes(status, marker_status: Mapping[str, Sequence[str]],
         if view is not None and not view[i].all():
             cs.add(OUTSIDE_VIEW)
         if not cs:
-            cs.add(UNKNOWN)
+            # Every marker measured and still no estimate: the angles need a calibration.
+            cs.add(NO_CALIBRATION if all(marker_status[m][i] == "measured" for m in names)
+                   else UNKNOWN)
         out.append(tuple(sorted(cs, key=lambda c: _RANK.get(c, len(CAUSES)))))
     return out
 
