@@ -36,10 +36,10 @@ def parse_frames(text: str | None, n: int) -> tuple[int, int, int]:
         step = int(parts[2]) if len(parts) == 3 and parts[2] else 1
     except ValueError:
         raise UserError(f"--frames {text!r}: START, STOP and STEP must be whole numbers") from None
-    if step < 1 or start < 0 or stop <= start:
-        raise UserError(f"--frames {text!r}: need 0 <= START < STOP and STEP >= 1")
     if start >= n:
         raise UserError(f"--frames {text!r}: the session has only {n} frames")
+    if step < 1 or start < 0 or stop <= start:
+        raise UserError(f"--frames {text!r}: need 0 <= START < STOP and STEP >= 1")
     return start, min(stop, n), step
 
 

@@ -65,7 +65,9 @@ def summarize(pipeline: str, status, joints, tip, encoder, link_lengths) -> Pipe
 
 def format_summary_table(summaries) -> str:
     """A plain-text table: per pipeline and joint, mean / std / MAE (deg) and coverage."""
-    head = f"{'pipeline':<28} {'joint':<6} {'mean':>8} {'std':>8} {'MAE':>8} {'n':>6} {'coverage':>9}"
+    summaries = list(summaries)
+    wn = max([len("pipeline")] + [len(s.pipeline) for s in summaries])
+    head = f"{'pipeline':<{wn}} {'joint':<6} {'mean':>8} {'std':>8} {'MAE':>8} {'n':>6} {'coverage':>9}"
     lines = [head, "-" * len(head)]
 
     def f(x, unit=""):
@@ -74,7 +76,7 @@ def format_summary_table(summaries) -> str:
     for s in summaries:
         for label, st in (("joint1", s.joint1), ("joint2", s.joint2), ("tip mm", s.tip_mm)):
             cov = f"{100 * s.coverage:8.1f}%" if label == "joint1" else ""
-            lines.append(f"{s.pipeline:<28} {label:<6} {f(st.mean)} {f(st.std)} {f(st.mae)} "
+            lines.append(f"{s.pipeline:<{wn}} {label:<6} {f(st.mean)} {f(st.std)} {f(st.mae)} "
                          f"{st.n:>6} {cov:>9}")
     lines.append("(degrees for joints, mm for the tip; over measured frames that the encoders "
                  "cover; coverage = measured frames / frames)")

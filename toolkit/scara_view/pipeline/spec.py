@@ -1,8 +1,9 @@
 """Pipeline specifications: a detector + tracker pair, by name or preset.
 
-A pipeline is written ``detector+tracker`` (``contour+kalman``), optionally
-with options after a colon, comma separated: ``contour+kalman:preset=paper``
-sets tracker options, ``contour(min_area=400)+kalman`` detector options.
+A pipeline is written ``detector+tracker`` (``contour+kalman``), each part
+optionally with options in brackets, comma separated:
+``contour(min_area=400)+kalman(preset=paper)``. The pipeline-level options
+``base=`` and ``tol_mm=`` may stand in either bracket.
 Presets name the paper's two pipelines and the project's default.
 """
 
