@@ -67,6 +67,7 @@ def test_every_promised_entity_is_there(recording):
                      f"/events/{k}"}
     # promised.add(f"/camera/{keys[1]}/particles/tip")  # the particle filter shows its particles
     promised.add(f"/joints/joint1/{keys[0]}/predicted")  # coasting through the out-of-view frame
+    promised.add(f"/undistorted/{keys[0]}/markers")
     assert promised <= entities, promised - entities
 
 
@@ -97,6 +98,7 @@ def test_frame_counts_and_types(recording):
     assert any("EncodedImage" in c for c in img.column_names)
     und = _rows(reader, "/" + paths.UNDISTORTED_IMAGE)
     assert und.num_rows == N // 2  # every second frame
+    assert _rows(reader, f"/undistorted/{keys[0]}/markers").num_rows == N // 2
     status = _rows(reader, f"/status/{keys[0]}/tip")
     assert status.num_rows == N
     values = [round(v[0]) for v in status.column("Scalars:scalars").to_pylist()]

@@ -177,6 +177,7 @@ class ReplayLogger:
             rec.log(paths.CAMERA_IMAGE, rr.EncodedImage(contents=data, media_type="image/jpeg"))
             if self.undistort_every and frame.index % self.undistort_every == 0:
                 self._undistort_async(frame)
+                self._log_undistorted_markers(estimates)
         self._log_encoder(enc)
         in_view = None
         if self.camera is not None and self.plane is not None and np.isfinite(enc).all():
@@ -215,6 +216,21 @@ class ReplayLogger:
         except Exception as e:  # a view must not end the replay: say so in the recording
             self.rec.log(paths.EVENTS, rr.TextLog(
                 f"frame {index}: undistorted view failed: {type(e).__name__}: {e}", level="ERROR"))
+
+    def _log_undistorted_markers(self, estimates: Sequence[FrameEstimate]) -> None:
+        """Each pipeline's markers on the undistorted view: normalized -> its camera matrix P."""
+        P = self.camera.undistort_maps(self._und_size)[2]
+        for key, est in zip(self.keys, estimates, strict=True):
+            ms = [me for me in est.markers.values()
+                  if me.status != "lost" and np.all(np.isfinite(me.uv))]
+            path = paths.undistorted(key, "markers")
+            if not ms:
+                self.rec.log(path, rr.Clear(recursive=False))
+                continue
+            xy = self.camera.pixel_to_normalized(np.array([me.uv for me in ms]))
+            uv = xy @ P[:2, :2].T + P[:2, 2]
+            self.rec.log(path, rr.Points2D(uv, colors=[STATUS_COLOUR[me.status] for me in ms],
+                                           labels=[me.name for me in ms], radii=[4.0]))
 
     def close(self) -> None:
         """Wait for the last undistorted frame; call before the recording is closed."""
