@@ -1,5 +1,4 @@
 import threading
-import time
 
 import pytest
 
@@ -22,11 +21,12 @@ def test_a_reader_error_reaches_the_consumer_after_the_good_frames():
     assert got == [0, 1, 2]
 
 
-def test_a_consumer_that_stops_early_does_not_wait_for_the_reader():
-    t0 = time.perf_counter()
-    for i in prefetch(iter(range(40)), depth=2):
+def test_a_consumer_that_stops_early_stops_the_reader():
+    # Stopped near the end, the reader's last puts must see the stop too: a reader
+    # blocked on a full queue would outlive close() (its join gives up, it stays alive).
+    gen = prefetch(iter(range(40)), depth=2)
+    for i in gen:
         if i == 37:
             break
-    assert time.perf_counter() - t0 < 2.0  # the reader is told to stop, not waited out
-    time.sleep(0.3)
-    assert not any(t.name == "scara-view-frames" for t in threading.enumerate())
+    gen.close()
+    assert not any(t.name == "scara-view-frames" and t.is_alive() for t in threading.enumerate())
