@@ -29,11 +29,11 @@ from .contour import (
     Candidate,
     FrameCache,
     _check_diameter,
-    _requested,
     drop_out_of_view,
     find_candidates,
     image_scale,
     observation,
+    windowed_search,
 )
 
 METHODS = ("log", "dog", "doh")
@@ -125,21 +125,9 @@ class BlobDetector(Detector):
     def detect(self, frame, hints: Mapping[str, SearchHint] | None = None,
                markers: Sequence[str] | None = None) -> dict[str, MarkerObservation]:
         cache = FrameCache(frame.image)
-        done: dict[tuple, tuple[list[Candidate], str, np.ndarray]] = {}
-        out = {}
-        for name in _requested(self, markers):
-            hint = (hints or {}).get(name)
-            win, why = search_window(hint, self.image_size, self.camera,
-                                     pad=self.diameter_px[1] / 2)
-            if win is None:
-                out[name] = MarkerObservation.miss(name, why)
-                continue
-            key = (win.x0, win.y0, win.x1, win.y1, self._spec[name].hsv_array().tobytes())
-            if key not in done:
-                done[key] = self._search(frame.image, cache, win, name)
-            cands, why, blobs = done[key]
-            out[name] = observation(name, cands, why, blobs=blobs.copy())
-        return out
+        return windowed_search(
+            self, hints, markers, lambda win, spec: self._search(frame.image, cache, win, spec.name),
+            lambda name, got: observation(name, got[0], got[1], blobs=got[2].copy()))
 
     def _refine(self, image, cache, spec, u, v, radius):
         """Contour measurement in a window of `radius` (+4 px) around a blob."""

@@ -466,31 +466,18 @@ class ContourDetector(Detector):
 
     def detect(self, frame, hints: Mapping[str, SearchHint] | None = None,
                markers: Sequence[str] | None = None) -> dict[str, MarkerObservation]:
-        names = _requested(self, markers)
         cache = FrameCache(frame.image)
-        done: dict[tuple, tuple[list[Candidate], str]] = {}
-        out = {}
-        for name in names:
-            spec = self._spec[name]
-            hint = (hints or {}).get(name)
-            win, why = search_window(hint, self.image_size, self.camera,
-                                     pad=self.diameter_px[1] / 2)
-            if win is None:
-                out[name] = MarkerObservation.miss(name, why)
-                continue
-            key = (win.x0, win.y0, win.x1, win.y1, spec.hsv_array().tobytes())
-            if key not in done:
-                h, w = win.shape
-                if self.coarse > 1 and h * w > COARSE_MIN_PIXELS:
-                    cands, why = self._coarse_to_fine(frame.image, cache, win, spec)
-                else:
-                    cands, why = self._measure(frame.image, cache, win, spec)
-                cands, why = drop_out_of_view(cands, why, self.camera)
-                done[key] = (cands, why)
-            cands, why = done[key]
-            out[name] = observation(name, cands, why)
-        return out
 
+        def search(win, spec):
+            h, w = win.shape
+            if self.coarse > 1 and h * w > COARSE_MIN_PIXELS:
+                cands, why = self._coarse_to_fine(frame.image, cache, win, spec)
+            else:
+                cands, why = self._measure(frame.image, cache, win, spec)
+            return drop_out_of_view(cands, why, self.camera)
+
+        return windowed_search(self, hints, markers,
+                               search, lambda name, got: observation(name, *got))
 
     def _measure(self, image, cache, win: Window, spec) -> tuple[list[Candidate], str]:
         return find_candidates(
@@ -568,6 +555,39 @@ def coarse_boxes(hsv_small: np.ndarray, hsv_ranges, step: int, diameter_px, min_
         return [], (f"{REJECTED_SIZE}: only speckle ({n_raw * step * step} px) passed the "
                     f"HSV test, no blob of {min_area:.0f} px^2")
     return boxes, ""
+
+
+def windowed_search(det: Detector, hints, markers, search, observe) -> dict[str, MarkerObservation]:
+    """Search each requested marker in its window, once per (window, colour).
+
+    Base and elbow share a colour: when their windows coincide (both searched
+    over the whole frame, say) the search runs once and both get its result.
+
+    Parameters
+    ----------
+    det : Detector
+        With ``image_size``, ``camera``, ``diameter_px`` and ``_spec`` (name -> MarkerSpec).
+    hints, markers
+        As `Detector.detect` takes them.
+    search : callable
+        ``search(window, spec) -> result``.
+    observe : callable
+        ``observe(name, result) -> MarkerObservation``.
+    """
+    done: dict[tuple, object] = {}
+    out = {}
+    for name in _requested(det, markers):
+        spec = det._spec[name]
+        win, why = search_window((hints or {}).get(name), det.image_size, det.camera,
+                                 pad=det.diameter_px[1] / 2)
+        if win is None:
+            out[name] = MarkerObservation.miss(name, why)
+            continue
+        key = (win.x0, win.y0, win.x1, win.y1, spec.hsv_array().tobytes())
+        if key not in done:
+            done[key] = search(win, spec)
+        out[name] = observe(name, done[key])
+    return out
 
 
 def drop_out_of_view(cands, why, camera):
