@@ -2,7 +2,9 @@ import numpy as np
 import pytest
 
 from scara_view.detectors.base import SearchHint
-from scara_view.detectors.contour import ContourDetector, default_diameter_px
+from dataclasses import replace
+
+from scara_view.detectors.contour import ContourDetector
 from scara_view.detectors.synthetic import (
     GREEN_BGR,
     RED_BGR,
@@ -172,11 +174,23 @@ def test_options_are_checked(markers):
         ContourDetector(markers, SIZE, diameter_px=(30, 10))
 
 
-def test_default_size_range_scales_with_image():
-    big = default_diameter_px((1920, 1440))
-    half = default_diameter_px((960, 720))
-    assert big[0] < 20 and big[1] > 70
-    np.testing.assert_allclose(half, np.array(big) / 2)
+def test_each_marker_keeps_blobs_of_its_own_size(markers):
+    # Two green spheres, 30 and 60 px: the elbow's range takes the small one, the base's the large.
+    img = render_frame(SIZE, [Sphere((150.0, 240.0), 15, GREEN_BGR),
+                              Sphere((450.0, 240.0), 30, GREEN_BGR)])
+    sized = [replace(m, diameter_px=(50, 70) if m.role == "base" else (20, 40)) for m in markers]
+    got = ContourDetector(sized, SIZE).detect(as_frame(img))
+    assert np.hypot(*(got["base"].uv - (450, 240))) < 1 and len(got["base"].candidates) == 1
+    assert np.hypot(*(got["elbow"].uv - (150, 240))) < 1 and len(got["elbow"].candidates) == 1
+    tight = [replace(m, diameter_px=(80, 100)) for m in markers]
+    o = ContourDetector(tight, SIZE).detect(as_frame(img))["elbow"]
+    assert o.reason_code == "rejected-size"
+
+
+def test_without_sizes_a_wide_range_from_the_image(markers):
+    # No diameter_px in the markers: from 1 % (at least 6 px) to 30 % of the short side.
+    assert ContourDetector(markers, (640, 480)).diameter_px == (6.0, 144.0)
+    assert ContourDetector(markers, (1920, 1440)).diameter_px == pytest.approx((14.4, 432.0))
 
 
 def test_paper_min_area_rejects_small_markers(markers):
@@ -233,4 +247,7 @@ def test_paper_preset(markers):
 def test_flat_diameter_options_for_pipeline_specs(markers):
     det = ContourDetector(markers, (1920, 1440), min_diameter_px=20, max_diameter_px=90)
     assert det.diameter_px == (20.0, 90.0)
-    assert ContourDetector(markers, (1920, 1440), max_diameter_px=90).diameter_px[0] == 14.0
+    assert ContourDetector(markers, (1920, 1440), max_diameter_px=90).diameter_px[0] == 14.4
+    # explicit options win over the markers' own ranges
+    sized = [replace(m, diameter_px=(50, 70)) for m in markers]
+    assert set(ContourDetector(sized, SIZE, max_diameter_px=90).diameters.values()) == {(50, 90)}

@@ -28,13 +28,14 @@ from .colour import NEGLIGIBLE, ColourModel, Window, search_window, to_hsv
 from .contour import (
     Candidate,
     FrameCache,
-    _check_diameter,
     drop_out_of_view,
     find_candidates,
     image_scale,
     observation,
     windowed_search,
+    within_size,
 )
+from .sizes import detector_diameters, union
 
 METHODS = ("log", "dog", "doh")
 DEFAULT_THRESHOLD = {"log": 0.1, "dog": 0.1, "doh": 0.005}
@@ -114,8 +115,9 @@ class BlobDetector(Detector):
             raise ValueError(f"scale must be in (0, 1], got {scale}")
         self.threshold = threshold
         self.num_sigma = int(num_sigma)
-        self.diameter_px = _check_diameter(diameter_px, self.image_size, min_diameter_px,
-                                           max_diameter_px)
+        self.diameters = detector_diameters(self.markers, self.image_size, diameter_px,
+                                            min_diameter_px, max_diameter_px)
+        self.diameter_px = union(self.diameters.values())
         self.min_area = min_area
         self.min_circularity = float(min_circularity)
         self.centre = centre
@@ -127,7 +129,8 @@ class BlobDetector(Detector):
         cache = FrameCache(frame.image)
         return windowed_search(
             self, hints, markers, lambda win, spec: self._search(frame.image, cache, win, spec.name),
-            lambda name, got: observation(name, got[0], got[1], blobs=got[2].copy()))
+            lambda name, got: observation(name, *within_size(got[0], got[1], self.diameters[name]),
+                                          blobs=got[2].copy()))
 
     def _refine(self, image, cache, spec, u, v, radius):
         """Contour measurement in a window of `radius` (+4 px) around a blob."""

@@ -75,12 +75,11 @@ from .base import (
 )
 from .circle import fit_circle_consensus, fit_circle_robust, limb_points, sphere_centre_pixel
 from .colour import Window, hsv_mask, hysteresis_mask, search_window, to_hsv
+from .sizes import detector_diameters, union
 
+#: The paper's image size: its smallest marker area and the blob detector's default
+#: working scale are given at this size and scaled with the image.
 REFERENCE_SIZE = (1920, 1440)
-# At 1920x1440 with the project's fisheye, 25 mm spheres 300-900 mm away are
-# about 20-70 px across (the simulator's base marker, nearest the camera, 92 px);
-# the defaults leave a margin either side.
-REFERENCE_DIAMETER_PX = (14.0, 130.0)
 PAPER_MIN_AREA_PX = 900.0  # the paper's smallest marker blob at 1920x1440
 _UNSET = object()
 CENTRE_METHODS = ("limb", "circle", "centroid", "ellipse", "enclosing")
@@ -90,12 +89,6 @@ def image_scale(image_size: tuple[int, int]) -> float:
     """Linear scale of an image relative to the reference 1920x1440."""
     return float(np.sqrt(image_size[0] * image_size[1]
                          / (REFERENCE_SIZE[0] * REFERENCE_SIZE[1])))
-
-
-def default_diameter_px(image_size: tuple[int, int]) -> tuple[float, float]:
-    """Expected marker diameters ``(min, max)`` in pixels, scaled to the image size."""
-    s = image_scale(image_size)
-    return (REFERENCE_DIAMETER_PX[0] * s, REFERENCE_DIAMETER_PX[1] * s)
 
 
 @dataclass
@@ -400,10 +393,12 @@ class ContourDetector(Detector):
     markers, image_size, camera
         See `Detector`.
     diameter_px : (float, float), optional
-        Accepted apparent marker diameters in pixels (or the flat options
-        ``min_diameter_px``, ``max_diameter_px``, which a pipeline spec such
-        as ``contour(min_diameter_px=20)`` can pass); default
-        `default_diameter_px` (14-130 px at 1920x1440, scaled with the image).
+        Accepted apparent marker diameters in pixels for every marker (or the
+        flat options ``min_diameter_px``, ``max_diameter_px``, which a
+        pipeline spec such as ``contour(min_diameter_px=20)`` can pass).
+        Default: each marker's own ``MarkerSpec.diameter_px``, which the
+        pipeline fills from the manifest or the calibration (`sizes`), else a
+        wide range.
     min_area : float, optional
         Smallest blob area in px^2; default half the smallest disc. The paper
         used 900 px^2 at 1920x1440.
@@ -450,8 +445,9 @@ class ContourDetector(Detector):
         self.preset = preset
         if centre not in CENTRE_METHODS:
             raise ValueError(f"unknown centre method {centre!r}; valid: {', '.join(CENTRE_METHODS)}")
-        self.diameter_px = _check_diameter(diameter_px, image_size, min_diameter_px,
-                                           max_diameter_px)
+        self.diameters = detector_diameters(self.markers, self.image_size, diameter_px,
+                                            min_diameter_px, max_diameter_px)
+        self.diameter_px = union(self.diameters.values())
         if not 0 <= min_circularity <= 1:
             raise ValueError(f"min_circularity must be in [0, 1], got {min_circularity}")
         self.min_area = min_area
@@ -476,8 +472,9 @@ class ContourDetector(Detector):
                 cands, why = self._measure(frame.image, cache, win, spec)
             return drop_out_of_view(cands, why, self.camera)
 
-        return windowed_search(self, hints, markers,
-                               search, lambda name, got: observation(name, *got))
+        return windowed_search(
+            self, hints, markers, search,
+            lambda name, got: observation(name, *within_size(*got, self.diameters[name])))
 
     def _measure(self, image, cache, win: Window, spec) -> tuple[list[Candidate], str]:
         return find_candidates(
@@ -566,7 +563,8 @@ def windowed_search(det: Detector, hints, markers, search, observe) -> dict[str,
     Parameters
     ----------
     det : Detector
-        With ``image_size``, ``camera``, ``diameter_px`` and ``_spec`` (name -> MarkerSpec).
+        With ``image_size``, ``camera``, ``diameters`` (name -> (min, max) px) and ``_spec``
+        (name -> MarkerSpec).
     hints, markers
         As `Detector.detect` takes them.
     search : callable
@@ -579,7 +577,7 @@ def windowed_search(det: Detector, hints, markers, search, observe) -> dict[str,
     for name in _requested(det, markers):
         spec = det._spec[name]
         win, why = search_window((hints or {}).get(name), det.image_size, det.camera,
-                                 pad=det.diameter_px[1] / 2)
+                                 pad=det.diameters[name][1] / 2)
         if win is None:
             out[name] = MarkerObservation.miss(name, why)
             continue
@@ -602,22 +600,19 @@ def drop_out_of_view(cands, why, camera):
     return kept, why
 
 
-def _check_diameter(diameter_px, image_size, min_diameter_px=None, max_diameter_px=None):
-    """The ``(min, max)`` diameter range from the options (flat ones for pipeline specs)."""
-    if diameter_px is None:
-        lo, hi = default_diameter_px(image_size)
-    else:
-        try:
-            lo, hi = (float(x) for x in diameter_px)
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"diameter_px must be (min, max) in pixels, got {diameter_px!r}") from None
-    lo = float(min_diameter_px) if min_diameter_px is not None else lo
-    hi = float(max_diameter_px) if max_diameter_px is not None else hi
-    if not 0 < lo < hi:
-        raise ValueError(f"marker diameters must be (min, max) with 0 < min < max, got "
-                         f"({lo:g}, {hi:g}) px")
-    return (lo, hi)
+def within_size(cands: list[Candidate], why: str, diameter_px) -> tuple[list[Candidate], str]:
+    """Keep the candidates whose fitted diameter lies in one marker's `diameter_px`.
+
+    A search runs once per window and colour with the union of the markers'
+    ranges; each marker then keeps only the blobs of its own size.
+    """
+    lo, hi = diameter_px
+    kept = [c for c in cands if lo <= 2 * c.radius <= hi]
+    if kept or not cands:
+        return kept, why
+    d = [2 * c.radius for c in cands]
+    return [], (f"{REJECTED_SIZE}: {len(cands)} blob(s) {min(d):.0f}-{max(d):.0f} px across, "
+                f"outside its {lo:.0f}-{hi:.0f} px")
 
 
 def _requested(det: Detector, markers):

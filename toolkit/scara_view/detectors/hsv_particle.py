@@ -42,7 +42,8 @@ import numpy as np
 
 from .base import NO_COLOUR, Detector, MarkerObservation, SearchHint
 from .colour import NEGLIGIBLE, ColourModel, Window, hsv_mask, search_window, to_hsv
-from .contour import _check_diameter, _requested, coarse_hsv, find_candidates, image_scale
+from .contour import _requested, coarse_hsv, find_candidates, image_scale
+from .sizes import detector_diameters, union
 
 REFERENCE_SPREAD_PX = 70.0
 
@@ -97,16 +98,16 @@ class HSVParticleDetector(Detector):
         1920x1440, scaled with the image.
     sigma_px : (float, float), optional
         ``(sigma_min, sigma_max)`` of the resampling noise; default
-        ``(d_min / 3, d_max / 4)`` of `diameter_px` (5 and 25 px at
-        1920x1440), so that even a settled cloud keeps covering the whole
-        marker rather than collapsing onto part of it.
+        ``(d_min / 3, d_max / 4)`` of the markers' diameters, so that even a
+        settled cloud keeps covering the whole marker rather than collapsing
+        onto part of it.
     iterations : int, optional
         Weigh-resample rounds per frame; default 3 (the paper: 1). More rounds
         let a fresh cloud settle on the marker within the frame.
     diameter_px : (float, float), optional
         Expected marker diameters (or ``min_diameter_px``, ``max_diameter_px``);
-        sets the cluster radius and the coarse acquisition search. Default as
-        the contour detector's.
+        sets the cluster radius and the coarse acquisition search. Default
+        each marker's ``MarkerSpec.diameter_px``, as the contour detector's.
     seed : int
         Random seed; the same seed gives the same particles.
     refine : bool
@@ -140,8 +141,9 @@ class HSVParticleDetector(Detector):
         s = image_scale(self.image_size)
         self.n_particles = int(n_particles)
         self.spread = float(spread) if spread is not None else REFERENCE_SPREAD_PX * s
-        self.diameter_px = _check_diameter(diameter_px, self.image_size, min_diameter_px,
-                                           max_diameter_px)
+        self.diameters = detector_diameters(self.markers, self.image_size, diameter_px,
+                                            min_diameter_px, max_diameter_px)
+        self.diameter_px = union(self.diameters.values())
         if sigma_px is None:
             sigma_px = (self.diameter_px[0] / 3, self.diameter_px[1] / 4)
         self.sigma_px = (float(sigma_px[0]), float(sigma_px[1]))
@@ -199,7 +201,7 @@ class HSVParticleDetector(Detector):
         The frame is subsampled so the smallest marker still covers a few
         pixels; blobs are ordered by area, largest first.
         """
-        step = max(1, int(self.diameter_px[0] / 4))
+        step = max(1, int(self.diameters[marker][0] / 4))
         mask = hsv_mask(coarse_hsv(image, step), self._spec[marker].hsv_ranges)
         contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         if not contours:
@@ -218,13 +220,13 @@ class HSVParticleDetector(Detector):
 
     def _refine(self, image, name, cands, radii):
         cands, radii = cands.copy(), radii.copy()
-        dmin, dmax = self.diameter_px
+        dmin, dmax = self.diameters[name]
         for k, uv in enumerate(cands):
             win, _ = search_window(SearchHint(uv, dmax / 4), self.image_size, pad=dmax / 2 + 4)
             if win is None:
                 continue
             found, _ = find_candidates(to_hsv(win.crop(image)), self._spec[name].hsv_ranges,
-                                       win.offset, diameter_px=self.diameter_px, image=image,
+                                       win.offset, diameter_px=(dmin, dmax), image=image,
                                        interior_edges=win.interior_edges(self.image_size),
                                        camera=self.camera)
             near = [c for c in found if np.hypot(*(c.uv - uv)) <= max(c.radius, dmin / 2)]
@@ -257,7 +259,7 @@ class HSVParticleDetector(Detector):
                 self._clouds.pop(name, None)
                 return MarkerObservation.miss(
                     name, f"{NO_COLOUR}: no pixel of a subsampled frame passed the HSV test")
-            cloud = _Cloud(self._uniform(seeds, min(self.spread, self.diameter_px[1] / 2)),
+            cloud = _Cloud(self._uniform(seeds, min(self.spread, self.diameters[name][1] / 2)),
                            lost_frames=0)
         self._clouds[name] = cloud
 
@@ -280,7 +282,7 @@ class HSVParticleDetector(Detector):
                 **extra)
 
         gi = np.flatnonzero(good)
-        groups = clusters(p[gi], w[gi], radius=self.diameter_px[1] / 2)
+        groups = clusters(p[gi], w[gi], radius=self.diameters[name][1] / 2)
         cands, scores, radii, mass = [], [], [], []
         for g in groups:
             idx = gi[g]

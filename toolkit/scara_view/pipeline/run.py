@@ -13,6 +13,8 @@ Per frame::
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .. import plugins
@@ -22,6 +24,7 @@ from ..detectors.base import (
     MarkerObservation,
     SearchHint,
 )
+from ..detectors.sizes import marker_sizes
 from ..geometry.camera import CameraModel
 from ..geometry.kinematics import joint_angles
 from ..geometry.plane import PlaneHomography
@@ -98,13 +101,19 @@ class Pipeline:
         tol = geometry_tol_mm if geometry_tol_mm is not None else spec.tol_mm
         self.tol = tol if tol is not None else max(20.0, 0.06 * self.L1)
         self.search_sigmas = search_sigmas
+        # Each marker's apparent size: the manifest's diameter_px, else the calibration's
+        # geometry, else a wide range (detectors.sizes); a detector's own options still win.
+        self.sizes = marker_sizes(manifest.markers, self.image_size, camera, plane,
+                                  manifest.link_lengths_mm)
+        self.markers = tuple(replace(m, diameter_px=self.sizes[m.name].pair)
+                             for m in manifest.markers)
         det_cls = plugins.load("detector", spec.detector)
         det_opts = dict(spec.detector_options)
         if getattr(det_cls, "uses_annotations", False):
             det_opts.setdefault("annotations", annotations)
         try:
             check_numeric_options(det_cls, det_opts, f"detector {spec.detector!r}")
-            self.detector = det_cls(manifest.markers, self.image_size, camera, **det_opts)
+            self.detector = det_cls(self.markers, self.image_size, camera, **det_opts)
         except (TypeError, ValueError) as e:
             raise ValueError(f"pipeline {spec.name!r}: detector {spec.detector!r}: {e}") from None
         trk_cls = plugins.load("tracker", spec.tracker)

@@ -28,12 +28,16 @@ class MarkerSpec:
 
     ``hsv_ranges`` is a tuple of ``(low, high)`` OpenCV HSV triples (H 0-179);
     a pixel is the marker's colour when it lies in any of them (red wraps hue).
+    ``diameter_px`` is the ``(min, max)`` apparent diameter in pixels of the
+    sphere in the raw frames, when the manifest gives it (``scara-view tune``
+    writes it); None lets the pipeline derive it from the calibration.
     """
 
     name: str
     role: str
     diameter_mm: float
     hsv_ranges: tuple[tuple[tuple[int, int, int], tuple[int, int, int]], ...]
+    diameter_px: tuple[float, float] | None = None
 
     def hsv_array(self) -> np.ndarray:
         """``(R, 2, 3)`` uint8 array of the ranges, for ``cv2.inRange``."""
@@ -311,7 +315,14 @@ def load_manifest(path) -> Manifest:
         diameter = _num(path, m, "diameter_mm", where, positive=True)
         if "hsv_ranges" not in m:
             raise SessionError(path, "missing required field 'hsv_ranges'", where)
-        markers.append(MarkerSpec(name, role, diameter, _hsv_ranges(path, m["hsv_ranges"], where)))
+        dpx = None
+        if "diameter_px" in m:
+            dpx = _pair(path, m["diameter_px"], "diameter_px", where)
+            if not dpx[0] < dpx[1]:
+                raise SessionError(path, f"'diameter_px' must be [min, max] with min < max, got "
+                                   f"{m['diameter_px']!r}", where)
+        markers.append(MarkerSpec(name, role, diameter, _hsv_ranges(path, m["hsv_ranges"], where),
+                                  dpx))
     counts = {role: sum(m.role == role for m in markers) for role in ROLES}
     wrong = [f"{n or 'none'} with role '{role}'" for role, n in counts.items() if n != 1]
     if wrong:

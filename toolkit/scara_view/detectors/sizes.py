@@ -1,0 +1,112 @@
+"""How large each marker may look: from the session, never from the image size alone.
+
+Each marker's accepted apparent diameter ``(min, max)`` in pixels comes from,
+in this order:
+
+1. ``manifest``: the marker's ``diameter_px`` in ``session.toml`` (what
+   ``scara-view tune`` measured on the rig);
+2. ``calibration``: with the camera and the plane, the sphere's image over
+   the arm's reachable workspace (`geometry.marker_size.diameter_range_px`);
+3. ``wide``: neither known, a wide range (`geometry.marker_size.wide_diameter_range`).
+
+`resolve_markers` fills ``MarkerSpec.diameter_px`` so that every detector
+gets a range; `detector_diameters` is what a detector does with it (its
+explicit options ``diameter_px``, ``min_diameter_px``, ``max_diameter_px``
+still win).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+from ..geometry.marker_size import diameter_range_px, wide_diameter_range
+from ..session.manifest import MarkerSpec
+
+SOURCES = ("manifest", "calibration", "wide")
+
+
+@dataclass(frozen=True)
+class SizeRange:
+    """A marker's accepted diameters and where they came from (one of `SOURCES`)."""
+
+    lo: float
+    hi: float
+    source: str
+
+    @property
+    def pair(self) -> tuple[float, float]:
+        return (self.lo, self.hi)
+
+    def __str__(self) -> str:
+        return f"{self.lo:.0f}-{self.hi:.0f} px ({self.source})"
+
+
+def marker_size(spec: MarkerSpec, image_size, camera=None, plane=None,
+                link_lengths_mm=None) -> SizeRange:
+    """The accepted diameter range of one marker (manifest > calibration > wide)."""
+    if spec.diameter_px is not None:
+        return SizeRange(float(spec.diameter_px[0]), float(spec.diameter_px[1]), "manifest")
+    if camera is not None and plane is not None and link_lengths_mm is not None:
+        rng = diameter_range_px(camera, plane, spec.role, spec.diameter_mm, link_lengths_mm)
+        if rng is not None:
+            return SizeRange(rng[0], rng[1], "calibration")
+    lo, hi = wide_diameter_range(image_size)
+    return SizeRange(lo, hi, "wide")
+
+
+def marker_sizes(markers: Sequence[MarkerSpec], image_size, camera=None, plane=None,
+                 link_lengths_mm=None) -> dict[str, SizeRange]:
+    """`marker_size` of every marker, by name."""
+    return {m.name: marker_size(m, image_size, camera, plane, link_lengths_mm) for m in markers}
+
+
+def resolve_markers(markers: Sequence[MarkerSpec], image_size, camera=None, plane=None,
+                    link_lengths_mm=None) -> tuple[MarkerSpec, ...]:
+    """The markers with ``diameter_px`` filled in (manifest > calibration > wide)."""
+    sizes = marker_sizes(markers, image_size, camera, plane, link_lengths_mm)
+    return tuple(replace(m, diameter_px=sizes[m.name].pair) for m in markers)
+
+
+def _pair(value, what: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(x) for x in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be (min, max) in pixels, got {value!r}") from None
+    return lo, hi
+
+
+def detector_diameters(markers: Sequence[MarkerSpec], image_size, diameter_px=None,
+                       min_diameter_px: float | None = None,
+                       max_diameter_px: float | None = None) -> dict[str, tuple[float, float]]:
+    """Each marker's accepted diameters inside a detector.
+
+    An explicit `diameter_px` option applies to every marker, and
+    `min_diameter_px` / `max_diameter_px` replace one end for every marker;
+    otherwise each marker's ``MarkerSpec.diameter_px``, or the wide range
+    when a marker has none (a detector built outside a pipeline).
+
+    Raises
+    ------
+    ValueError
+        When a range is not ``0 < min < max``.
+    """
+    out = {}
+    explicit = None if diameter_px is None else _pair(diameter_px, "diameter_px")
+    wide = wide_diameter_range(image_size)
+    for m in markers:
+        lo, hi = explicit or (_pair(m.diameter_px, f"{m.name}'s diameter_px")
+                              if m.diameter_px is not None else wide)
+        lo = float(min_diameter_px) if min_diameter_px is not None else lo
+        hi = float(max_diameter_px) if max_diameter_px is not None else hi
+        if not 0 < lo < hi:
+            raise ValueError(f"marker diameters must be (min, max) with 0 < min < max, got "
+                             f"({lo:g}, {hi:g}) px for {m.name}")
+        out[m.name] = (lo, hi)
+    return out
+
+
+def union(ranges) -> tuple[float, float]:
+    """The smallest range holding all `ranges` (``(min, max)`` pairs)."""
+    ranges = list(ranges)
+    return (min(r[0] for r in ranges), max(r[1] for r in ranges))
