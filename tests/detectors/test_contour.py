@@ -1,9 +1,9 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from scara_view.detectors.base import SearchHint
-from dataclasses import replace
-
 from scara_view.detectors.contour import ContourDetector
 from scara_view.detectors.synthetic import (
     GREEN_BGR,

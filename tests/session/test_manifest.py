@@ -138,3 +138,15 @@ def test_no_markers(tmp_path):
     _write(tmp_path, text)
     with pytest.raises(SessionError, match=r"missing \[\[markers\]\]"):
         load_manifest(tmp_path)
+
+
+def test_diameter_px_is_optional_and_checked(tmp_path):
+    assert all(mk.diameter_px is None for mk in load_manifest(_write(tmp_path, CONTRACT_MANIFEST)).markers)
+    text = CONTRACT_MANIFEST.replace('name = "tip"\n', 'name = "tip"\ndiameter_px = [30, 90.5]\n')
+    assert load_manifest(_write(tmp_path, text)).marker("tip").diameter_px == (30.0, 90.5)
+    for bad, says in (("[90, 30]", "min < max"), ("[30]", "list of two"), ("[0, 30]", "positive"),
+                      ('"big"', "list of two")):
+        text = CONTRACT_MANIFEST.replace('name = "tip"\n', f'name = "tip"\ndiameter_px = {bad}\n')
+        with pytest.raises(SessionError, match=says) as e:
+            load_manifest(_write(tmp_path, text))
+        assert "markers[2]" in str(e.value) and "diameter_px" in str(e.value)

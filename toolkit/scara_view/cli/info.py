@@ -8,6 +8,7 @@ import click
 
 from ..session.inspection import inspect_session
 from ..session.session import Session
+from ..tune.sanity import for_session
 from .main import friendly_errors
 
 PROGRESS_FROM = 50  # frames; shorter sessions decode without a progress bar
@@ -26,7 +27,10 @@ def info(session, no_decode):
     and duration, markers, calibration (camera model, image size against the
     frames, RMS; photos), encoder coverage of the frames, annotations. Every
     frame is decoded to find the ones that cannot be. Optional parts that are
-    missing are listed as absent; they are not problems.
+    missing are listed as absent; they are not problems. Colour warnings
+    (HSV ranges that take much of a frame, a blob of a marker's colour that
+    never moves while the arm does) are printed but do not change the exit
+    status.
 
     \b
     Exit status: 0 no problems, 1 problems found (listed at the end),
@@ -39,7 +43,13 @@ def info(session, no_decode):
             return frames
         return _ProgressIter(frames, n)
 
-    report = inspect_session(s, decode=not no_decode, progress=progress)
+    sanity = for_session(s)  # None when no frame decodes (a problem the report names)
+    report = inspect_session(s, decode=not no_decode, progress=progress,
+                             on_frame=sanity.consume if sanity is not None else None)
+    if no_decode and sanity is not None:
+        first = s.frame(0)
+        if first.ok:
+            sanity.add(first.image)
     for title, lines in report.sections:
         if len(lines) == 1:
             click.echo(f"{title + ':':<13}{lines[0]}")
@@ -47,6 +57,11 @@ def info(session, no_decode):
         click.echo(f"{title}:")
         for line in lines:
             click.echo(f"  {line}")
+    colour = sanity.lines() if sanity is not None else []
+    if colour:
+        click.echo("colour:")
+        for line in colour:
+            click.secho(f"  warning: {line}", fg="yellow")
     if report.problems:
         click.echo(f"problems ({len(report.problems)}):")
         for p in report.problems:

@@ -58,6 +58,7 @@ def _add_commands():
         ("info", "info"),
         ("simulate", "simulate"),
         ("calibrate", "calibrate"),
+        ("tune", "tune"),
         ("replay", "replay"),
         ("compare", "compare"),
         ("report", "report"),

@@ -20,6 +20,7 @@ from ..rerun_log.blueprints import blueprint_for
 from ..rerun_log.frames import ReplayLogger
 from ..rerun_log.sinks import default_rrd, open_recording, output_options
 from ..session.session import Session
+from ..tune.sanity import for_session
 from .main import UserError, friendly_errors
 
 
@@ -99,7 +100,8 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
                               plane=session.plane, undistort_every=undistort_every,
                               undistort_scale=undistort_scale, log_images=log_images)
         logger.log_static()
-        consumers = [logger.log_frame]
+        sanity = for_session(session)
+        consumers = [logger.log_frame, sanity.consume]
         writer = None
         if export is not None:
             writer = EstimateWriter(export, session.manifest.marker_names)
@@ -160,6 +162,8 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
                 f"hint: {r.pipeline} turned many candidates away by the arm's geometry; if the "
                 "calibration is rough, widen the gate, e.g. -p 'contour+kalman(tol_mm=60)' "
                 "(the events in the recording say how far off they were)", fg="yellow", err=True)
+    for line in sanity.lines():
+        click.secho(f"warning: {line}", fg="yellow", err=True)
     return result, summaries
 
 

@@ -10,7 +10,10 @@ candidate when
 
 * its area is at least ``min_area`` and the diameter of its fitted circle lies
   in ``diameter_px`` (the expected apparent size),
-* its *circularity* is at least ``min_circularity``, and
+* its *circularity* is at least ``min_circularity``,
+* regrown, it does not *run on* to the edge of its own padded bounding box
+  (a sphere's shading ends within a few pixels; a patch of a carpet, a
+  circuit board or a leaf of the marker's colour goes on), and
 * it does not run past an edge of the search window that lies inside the image.
 
 Circularity here is ``sqrt(l_min / l_max) * A / A_hull``: the axis ratio of
@@ -195,7 +198,11 @@ def _grow_blob(hsv: np.ndarray, contour: np.ndarray, hsv_ranges, grow, open_px, 
     """Regrow one blob with `colour.hysteresis_mask` in its padded bounding box.
 
     Returns the grown blob's outer contour (window coordinates), or the
-    input contour when growing finds nothing better.
+    input contour when growing finds nothing better, and whether the grown
+    blob *runs on*: reaches an edge of the padded box that lies inside the
+    window. A sphere's shaded underside ends within a few pixels of its
+    lit part; a blob that grows to the box's edge is a patch of a larger
+    surface of the marker's colour (a green carpet, a circuit board, a leaf).
     """
     x, y, w, h = cv2.boundingRect(contour)
     pad = int(max(3, 0.35 * max(w, h)))
@@ -208,9 +215,12 @@ def _grow_blob(hsv: np.ndarray, contour: np.ndarray, hsv_ranges, grow, open_px, 
     grown = clean_mask(hysteresis_mask(sub, hsv_ranges, *grow, strong=seed), open_px, close_px)
     cs, _ = cv2.findContours(grown, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     if not cs:
-        return contour
+        return contour, False
     best = max(cs, key=cv2.contourArea)
-    return best + np.array([x0, y0], dtype=best.dtype)
+    bx, by, bw, bh = cv2.boundingRect(best)
+    runs_on = ((x0 > 0 and bx == 0) or (y0 > 0 and by == 0)
+               or (x1 < W and bx + bw >= x1 - x0) or (y1 < H and by + bh >= y1 - y0))
+    return best + np.array([x0, y0], dtype=best.dtype), runs_on
 
 
 def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
@@ -284,9 +294,13 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
     shape_rejects: list[float] = []
     cut = 0
     H, W = mask.shape[:2]
+    runs_on = 0
     for c in contours:
         if grow is not None and cv2.contourArea(c) >= 0.25 * min_area:
-            c = _grow_blob(hsv, c, hsv_ranges, grow, open_px, close_px)
+            c, on = _grow_blob(hsv, c, hsv_ranges, grow, open_px, close_px)
+            if on:
+                runs_on += 1
+                continue
         if any(interior_edges):
             x, y, w, h = cv2.boundingRect(c)
             if ((interior_edges[0] and x == 0) or (interior_edges[1] and y == 0)
@@ -325,6 +339,9 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
         out.sort(key=lambda c: -c.score)
         return out, ""
     n = len(contours)
+    if runs_on and runs_on + cut >= n - small:
+        return [], (f"{REJECTED_SHAPE}: {runs_on} blob(s) run on into more of the marker's colour "
+                    "(a surface of that colour, not a sphere)")
     if cut == n:
         return [], (f"{REJECTED_SIZE}: {cut} blob(s) run past the search window's edge "
                     "(larger than a marker, or off the hint)")

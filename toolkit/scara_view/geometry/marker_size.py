@@ -109,7 +109,9 @@ def diameter_range_px(camera: CameraModel, plane: PlaneHomography, role: str,
                       diameter_mm: float, link_lengths_mm) -> tuple[float, float] | None:
     """The apparent diameters ``(min, max)`` (px) a marker takes over its workspace.
 
-    Only positions whose centre is in view count. The range is widened to
+    Only positions whose centre is in view count (all positions in front of
+    the camera when none is: a base outside the view still has a size). The
+    range is widened to
     ``(RANGE_FACTOR min - RANGE_PAD_PX, max / RANGE_FACTOR + RANGE_PAD_PX)``.
 
     Parameters
@@ -125,13 +127,13 @@ def diameter_range_px(camera: CameraModel, plane: PlaneHomography, role: str,
     Returns
     -------
     (float, float) or None
-        None when no position of the marker is in view.
+        None when no position of the marker can be seen (all behind the camera).
     """
     XY = workspace_points(role, link_lengths_mm)
     uv = plane.world_to_pixel(camera, XY)
     ok = camera.in_view(uv)
     if not ok.any():
-        return None
+        ok = np.ones(len(XY), bool)
     P = plane_points_camera(plane, XY[ok])
     d = np.array([sphere_image_diameter(camera, p, diameter_mm) for p in P])
     d = d[np.isfinite(d)]

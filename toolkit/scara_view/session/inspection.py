@@ -59,7 +59,8 @@ def _fmt_range(r) -> str:
 
 
 def inspect_session(session: Session, *, decode: bool = True,
-                    progress: Callable | None = None) -> SessionReport:
+                    progress: Callable | None = None,
+                    on_frame: Callable | None = None) -> SessionReport:
     """Look at every part of a session.
 
     Parameters
@@ -71,6 +72,9 @@ def inspect_session(session: Session, *, decode: bool = True,
     progress : callable, optional
         ``progress(iterable, length) -> iterable``, wrapped around the frame
         loop (``click.progressbar`` for long sessions).
+    on_frame : callable, optional
+        Called with each decoded `Frame` (more checks, such as the colour
+        sanity of ``scara-view info``, without decoding twice).
 
     Returns
     -------
@@ -101,6 +105,8 @@ def inspect_session(session: Session, *, decode: bool = True,
                 bad.append(f.error)
                 continue
             sz = (f.image.shape[1], f.image.shape[0])
+            if on_frame is not None and (size is None or sz == size):
+                on_frame(f)
             if size is None:
                 size = sz
             elif sz != size:

@@ -1,0 +1,143 @@
+"""Colour sanity: HSV ranges that take far too much, and blobs of a marker's colour that never move.
+
+Fed frame by frame (`ColourSanity.add`), on a copy reduced to at most
+`WORK_WIDTH` px wide, for each distinct set of HSV ranges (base and elbow
+usually share one):
+
+* **share**: the median share of the frame the ranges take. A marker is a
+  small disc; ranges that take more than `MAX_SHARE` of the frame (or four
+  times the largest marker's disc, whichever is more) take the background.
+* **still blobs**: pixels whose (cleaned) colour mask is on in every frame,
+  when some marker colour's mask changes between frames (the arm moved). A blob of them at
+  least a marker's size is something of the marker's colour that sits still:
+  a lamp, a tomato, the carpet. (For the base's colour, one such blob may be
+  the base marker itself, which never moves.)
+
+`lines` returns one line per finding, each with the fix: ``scara-view tune``.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from ..detectors.colour import hsv_mask, to_hsv
+
+WORK_WIDTH = 320
+MAX_SHARE = 0.03
+MIN_MOVES = 2      # frames whose masks changed, before still blobs are looked for
+MAX_BLOBS = 2      # still blobs reported per colour
+
+
+class ColourSanity:
+    """Accumulates colour statistics over frames (see the module docstring).
+
+    Parameters
+    ----------
+    markers : sequence of MarkerSpec
+        With ``diameter_px`` filled when known (`detectors.sizes.resolve_markers`).
+    session_root : str
+        Named in the fix (``scara-view tune ROOT``).
+    """
+
+    def __init__(self, markers, session_root: str = "SESSION"):
+        self.root = str(session_root)
+        groups: dict[bytes, list] = {}
+        for m in markers:
+            groups.setdefault(np.asarray(m.hsv_ranges).tobytes(), []).append(m)
+        self.groups = list(groups.values())
+        self.shares: list[list[float]] = [[] for _ in self.groups]
+        self.always: list[np.ndarray | None] = [None] * len(self.groups)
+        self.last: list[np.ndarray | None] = [None] * len(self.groups)
+        self.moves = [0] * len(self.groups)
+        self.n = 0
+        self.scale = 1.0
+        self.image_shape = None
+
+    def add(self, image: np.ndarray) -> None:
+        """Add one BGR frame."""
+        h, w = image.shape[:2]
+        self.image_shape = (h, w)
+        s = min(1.0, WORK_WIDTH / w)
+        self.scale = s
+        small = image if s == 1.0 else cv2.resize(image, (max(1, round(w * s)), max(1, round(h * s))),
+                                                   interpolation=cv2.INTER_AREA)
+        hsv = to_hsv(small)
+        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+        for g, ms in enumerate(self.groups):
+            mask = hsv_mask(hsv, ms[0].hsv_ranges)
+            self.shares[g].append(cv2.countNonZero(mask) / mask.size)
+            mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, k) > 0
+            if self.last[g] is not None and (mask ^ self.last[g]).mean() > 5e-4:
+                self.moves[g] += 1
+            self.last[g] = mask
+            self.always[g] = mask if self.always[g] is None else (self.always[g] & mask)
+        self.n += 1
+
+    def consume(self, frame, *_):
+        """A replay consumer: ``consume(frame, estimates, encoder)``."""
+        if frame.ok:
+            self.add(frame.image)
+
+    def lines(self) -> list[str]:
+        """One line per finding, with the fix."""
+        if not self.n:
+            return []
+        out = []
+        h, w = self.image_shape
+        fix = f"`scara-view tune {self.root}` learns them from a few clicked frames"
+        for g, ms in enumerate(self.groups):
+            names = "/".join(m.name for m in ms)
+            dmax = max((m.diameter_px[1] for m in ms if m.diameter_px is not None),
+                       default=0.1 * min(h, w))
+            limit = max(MAX_SHARE, 4 * np.pi * (dmax / 2) ** 2 / (h * w))
+            share = float(np.median(self.shares[g]))
+            if share > limit:
+                out.append(f"{names}: its HSV ranges take {100 * share:.1f} % of the frame "
+                           f"(median of {self.n}), far more than a marker: narrow them; {fix}")
+            if self.n >= 3 and max(self.moves) >= MIN_MOVES and self.always[g] is not None:
+                out.extend(self._still(ms, names, g, fix))
+        return out
+
+    def _still(self, ms, names, g, fix) -> list[str]:
+        s = self.scale
+        dmin = min((m.diameter_px[0] for m in ms if m.diameter_px is not None), default=6.0)
+        least = max(4.0, 0.5 * np.pi * (dmin * s / 2) ** 2)
+        n, _, stats, cents = cv2.connectedComponentsWithStats(self.always[g].astype(np.uint8), 8)
+        blobs = sorted(((stats[i, cv2.CC_STAT_AREA], cents[i]) for i in range(1, n)
+                        if stats[i, cv2.CC_STAT_AREA] >= least), key=lambda b: -b[0])
+        out = []
+        base = any(m.role == "base" for m in ms)
+        for area, (cx, cy) in blobs[:MAX_BLOBS]:
+            d = 2 * np.sqrt(area / np.pi) / s
+            u, v = (cx + 0.5) / s - 0.5, (cy + 0.5) / s - 0.5
+            who = " (unless it is the base marker)" if base else ""
+            out.append(f"{names}: a blob of its colour, about {d:.0f} px across, sits still at "
+                       f"({u:.0f}, {v:.0f}) in all {self.n} frames while the arm moves{who}: "
+                       f"if the ranges take it, {fix}")
+        if len(blobs) > MAX_BLOBS:
+            out.append(f"{names}: ... and {len(blobs) - MAX_BLOBS} more still blob(s) of its colour")
+        return out
+
+
+def for_session(session) -> ColourSanity | None:
+    """A `ColourSanity` for a session's markers, sized as the pipeline sizes them.
+
+    An unreadable calibration is left to the commands that need it: the
+    sizes then come from the manifest or the wide range. None when no frame
+    of the session decodes.
+    """
+    from ..detectors.sizes import resolve_markers
+    from ..session.errors import SessionError
+
+    try:
+        size = session.image_size
+    except SessionError:
+        return None
+    try:
+        cam, plane = session.camera, session.plane
+    except SessionError:
+        cam = plane = None
+    markers = resolve_markers(session.markers, size, cam, plane,
+                              session.manifest.link_lengths_mm)
+    return ColourSanity(markers, session.root)
