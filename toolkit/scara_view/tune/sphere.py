@@ -102,14 +102,33 @@ def find_sphere(image: np.ndarray, uv, max_diameter: float | None = None) -> Cli
     Returns
     -------
     ClickedSphere
+
+    Notes
+    -----
+    When nothing sphere-like is found in the window, the search is tried
+    again in windows of half and a quarter the size (at least 24 px): in a
+    large window the threshold may split the background rather than the
+    sphere from it.
     """
     uv = np.asarray(uv, dtype=np.float64).reshape(2)
     h, w = image.shape[:2]
-    click = uv.copy()
     if not (0 <= uv[0] <= w - 1 and 0 <= uv[1] <= h - 1):
-        return ClickedSphere(click, uv, float("nan"), f"({uv[0]:.0f}, {uv[1]:.0f}) is outside "
-                             f"the {w}x{h} frame")
+        return ClickedSphere(uv.copy(), uv, float("nan"), f"({uv[0]:.0f}, {uv[1]:.0f}) is "
+                             f"outside the {w}x{h} frame")
     dmax = float(max_diameter) if max_diameter else min(w, h) / 3.0
+    got = None
+    for d in (dmax, dmax / 2, dmax / 4):
+        if d < 24 and got is not None:
+            break
+        got = _find(image, uv, d)
+        if got.found:
+            return got
+    return got
+
+
+def _find(image, uv, dmax: float) -> ClickedSphere:
+    """`find_sphere` in one window of ``1.2 dmax`` around the click."""
+    click = uv.copy()
     win = _window(image, uv, 1.2 * dmax)
     crop = win.crop(image)
     lab = cv2.cvtColor(crop, cv2.COLOR_BGR2LAB).astype(np.float32)

@@ -30,6 +30,19 @@ def _array(value, like=None) -> Array:
     return arr
 
 
+def _insert_after(table, after: str, key: str, item, newline: str) -> None:
+    """Put ``key = item`` on the line after `after`'s (not at the table's end, which may be past
+    comments that belong to the next table)."""
+    item.trivia.trail = newline
+    body = table.value.body
+    idx = next((i for i, (k, _) in enumerate(body) if k is not None and k.key == after), None)
+    if idx is None or idx + 1 >= len(body):
+        table[key] = item
+        table.value.body[-1][1].trivia.trail = newline
+        return
+    table.value._insert_at(idx + 1, key, item)  # tomlkit has no public insert-after
+
+
 def updated_text(path, updates: dict[str, dict]) -> str:
     """The manifest's text with `updates` applied.
 
@@ -50,6 +63,7 @@ def updated_text(path, updates: dict[str, dict]) -> str:
     raw = path.read_bytes()
     bom = raw.startswith(b"\xef\xbb\xbf")
     text = raw.decode("utf-8-sig")  # bytes, not read_text: CRLF line ends stay as they are
+    newline = "\r\n" if "\r\n" in text else "\n"
     doc = tomlkit.parse(text)
     tables = doc.get("markers")
     done = set()
@@ -61,8 +75,11 @@ def updated_text(path, updates: dict[str, dict]) -> str:
         if "hsv_ranges" in up:
             t["hsv_ranges"] = _array(up["hsv_ranges"], t.get("hsv_ranges"))
         if "diameter_px" in up:
-            t["diameter_px"] = _array([float(x) for x in up["diameter_px"]],
-                                      t.get("diameter_px"))
+            item = _array([float(x) for x in up["diameter_px"]], t.get("diameter_px"))
+            if "diameter_px" in t:
+                t["diameter_px"] = item
+            else:
+                _insert_after(t, "hsv_ranges", "diameter_px", item, newline)
         done.add(name)
     missing = set(updates) - done
     if missing:
