@@ -121,3 +121,18 @@ def test_unusable_session_exits_2_with_one_line(make_session, setup, words):
 def test_missing_folder_exits_2(tmp_path):
     r = run(tmp_path / "nope")
     assert r.exit_code == 2 and "no such folder" in r.stderr
+
+
+def test_colour_warnings_do_not_change_the_exit_status(tmp_path):
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "data" / "real"))
+    import compose
+
+    s = compose.write_session(tmp_path / "desk", calibrated=False)
+    r = CliRunner().invoke(cli, ["info", str(s)])
+    assert r.exit_code == 0, r.output
+    assert "colour:" in r.output
+    assert "tip: a blob of its colour, about 35 px across, sits still at (419, 442)" in r.output
+    assert "scara-view tune" in r.output and "problems:    none" in r.output

@@ -43,3 +43,14 @@ def loose_demo(tmp_path):
     assert text.count("hsv_ranges = [[[30, 40") == 2 and LOOSE_RED in text
     toml.write_text(text)
     return out
+
+
+@pytest.fixture
+def markers():
+    """Base and elbow green, tip red: the session format's example ranges."""
+    from scara_view.session.manifest import MarkerSpec
+
+    green = (((40, 70, 50), (85, 255, 255)),)
+    red = (((0, 90, 60), (10, 255, 255)), ((170, 90, 60), (179, 255, 255)))
+    return [MarkerSpec("base", "base", 25.0, green), MarkerSpec("elbow", "elbow", 25.0, green),
+            MarkerSpec("tip", "tip", 25.0, red)]

@@ -44,7 +44,7 @@ def test_shares_before_and_after(tuned):
         t = res.markers[name]
         assert t.learnt and not [w for w in t.warnings if "separates" in w]
         (om, ob), (nm, nb) = t.shares["old"], t.shares["new"]
-        assert nm >= 0.95, (name, t.shares)
+        assert om > 0.9 and nm >= 0.95, (name, t.shares)
         assert ob > 0.003 and nb < 0.0005 and nb < ob / 10, (name, t.shares)
     text = "\n".join(format_result(res))
     assert "before:" in text and "after:" in text and "% of the background" in text

@@ -10,7 +10,8 @@ Entity tree (timeline ``frame``: the clicked frames only)::
     tune/frame/{marker}/after           pixels the new ranges take (segmentation, cyan)
     tune/hist/{marker}/{h|s|v}          static plots drawn in 2-D: x the channel value,
         /marker, /background, /old, /new   up the share of pixels (each curve scaled to
-                                           its peak); the old and new bounds as bars
+                                           its peak; marker red, background grey); the
+                                           old (magenta) and new (cyan) ranges as bars below
 
 Rerun puts the centre of the top-left pixel at (0.5, 0.5); OpenCV at (0, 0):
 every logged pixel coordinate gets +0.5.
@@ -118,16 +119,14 @@ class TuneLogger:
                                             ("background", bh, _BACKGROUND)):
                     y = PLOT_H * hist / max(hist.max(), 1)
                     rec.log(f"{base}/{label}", rr.LineStrips2D(
-                        [np.column_stack([x, PLOT_H - y])], colors=colour, radii=0.4,
-                        labels=label), static=True)
+                        [np.column_stack([x, PLOT_H - y])], colors=colour, radii=0.4),
+                        static=True)
                 for label, ranges, colour in (("old", t.old_ranges, _OLD),
                                               ("new", t.new_ranges, _NEW)):
-                    bars = []
-                    for lo, hi in ranges:
-                        bars.append([[lo[k], PLOT_H + 4], [hi[k] + 1, PLOT_H + 4]])
-                    rec.log(f"{base}/{label}", rr.LineStrips2D(
-                        bars, colors=colour, radii=1.5 if label == "new" else 1.0,
-                        labels=f"{label} ranges"), static=True)
+                    y0 = PLOT_H + (4 if label == "old" else 8)
+                    bars = [[[lo[k], y0], [hi[k] + 1, y0]] for lo, hi in ranges]
+                    rec.log(f"{base}/{label}", rr.LineStrips2D(bars, colors=colour, radii=1.5),
+                            static=True)
 
 
 def blueprint(names) -> rrb.Blueprint:
