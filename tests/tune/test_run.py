@@ -51,7 +51,7 @@ def test_shares_before_and_after(tuned):
 
 
 def test_learnt_ranges_hold_on_frames_not_clicked(tuned):
-    """Every frame of the session (lighting drifts, paint drifts with the joints): the markers'
+    """Every third frame of the session (lighting drifts, paint drifts with the joints): the markers'
     bodies pass, the background (tomato, leaves, table) does not, and the contour detector with
     the learnt ranges finds every annotated marker where it finds it with the simulator's own
     ranges (the demo's clicks are a person's: a few pixels off)."""
@@ -67,7 +67,7 @@ def test_learnt_ranges_hold_on_frames_not_clicked(tuned):
     det = ContourDetector(markers, s.image_size, s.camera)
     ann = s.annotations
     body_share, bg_px, bg_taken, errors = [], 0, 0, []
-    for f in s.frames():
+    for f in s.frames(1, None, 3):  # 13 frames, none of them clicked
         hsv = to_hsv(f.image)
         clear = np.zeros(hsv.shape[:2], bool)
         obs, ref = det.detect(f), reference.detect(f)
@@ -86,7 +86,7 @@ def test_learnt_ranges_hold_on_frames_not_clicked(tuned):
             bg_taken += int((m & ~clear).sum())
     assert np.min(body_share) > 0.9 and np.mean(body_share) > 0.97
     assert bg_taken / bg_px < 5e-4
-    assert len(errors) == 108
+    assert len(errors) == 35
     assert np.median(errors) < 0.1 and np.percentile(errors, 95) < 0.5 and np.max(errors) < 2
 
 

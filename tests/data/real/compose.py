@@ -72,15 +72,20 @@ def truth() -> tuple[np.ndarray, np.ndarray]:
 def _paste(canvas, src, centre, radius, at, diameter):
     """Paste the disc (`centre`, `radius`) of `src` at `at`, `diameter` px across (sub-pixel)."""
     s = diameter / (2.0 * radius)
-    A = np.array([[s, 0.0, at[0] - s * centre[0]], [0.0, s, at[1] - s * centre[1]]])
     h, w = canvas.shape[:2]
-    warped = cv2.warpAffine(src, A, (w, h), flags=cv2.INTER_LINEAR,
+    r_out = int(diameter / 2) + 3
+    x0, y0 = max(0, int(at[0]) - r_out), max(0, int(at[1]) - r_out)
+    x1, y1 = min(w, int(at[0]) + r_out + 1), min(h, int(at[1]) + r_out + 1)
+    # the affine map from source to canvas pixels, in the patch's own coordinates
+    A = np.array([[s, 0.0, at[0] - x0 - s * centre[0]], [0.0, s, at[1] - y0 - s * centre[1]]])
+    warped = cv2.warpAffine(src, A, (x1 - x0, y1 - y0), flags=cv2.INTER_LINEAR,
                             borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
-    yy, xx = np.mgrid[:h, :w]
+    yy, xx = np.mgrid[y0:y1, x0:x1]
     r = np.hypot(xx - at[0], yy - at[1])
     # A 1 px soft edge just inside the source's limb, whose outer pixels hold its white table.
     alpha = np.clip(diameter / 2.0 - s - r, 0.0, 1.0)[..., None]
-    canvas[:] = (alpha * warped + (1 - alpha) * canvas).astype(canvas.dtype)
+    patch = canvas[y0:y1, x0:x1]
+    canvas[y0:y1, x0:x1] = (alpha * warped + (1 - alpha) * patch).astype(canvas.dtype)
 
 
 def background() -> np.ndarray:
