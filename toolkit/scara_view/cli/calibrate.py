@@ -30,7 +30,7 @@ def calibrate(session, force, keep_outliers, no_log, quiet, output):
     [calibration.intrinsics] and [calibration.plane] describe the targets.
     Either part may be missing: the other is done alone (the plane step then
     uses the existing camera.yaml). The recording (photos, corners, residuals,
-    undistorted views, the plane grid) goes to ./<session name>-calibrate.rrd
+    undistorted views, the plane grid) goes to ./<session folder>-calibrate.rrd
     in the current folder unless --save/--spawn/--connect/--serve say otherwise.
 
     \b
@@ -51,7 +51,7 @@ def calibrate(session, force, keep_outliers, no_log, quiet, output):
     from ..calibration.log import blueprint, log_calibration
     from ..rerun_log.sinks import default_rrd, open_recording
 
-    default = default_rrd(sess.name, "calibrate")
+    default = default_rrd(sess.root, "calibrate")
     try:
         with open_recording(output, recording_name=f"{sess.name} (calibrate)",
                             default_path=default, blueprint=blueprint(run)) as rec:

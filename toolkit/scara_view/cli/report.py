@@ -8,13 +8,12 @@ from pathlib import Path
 import click
 
 from .. import plugins
-from ..evaluation.report import FORMATS, format_report, report_rows
-from ..pipeline.replay import build_pipelines
-from ..pipeline.replay import replay as run_replay
+from ..evaluation.report import FORMATS, format_report
+from ..jobs import parse_frame_range, resolve_specs, run_replay_job, stop_on_signals
 from ..pipeline.spec import parse_pipeline
 from ..session.session import Session
 from .main import UserError, friendly_errors
-from .replay import parse_frames, pipeline_options, resolve_specs
+from .replay import pipeline_options
 
 DEFAULT = ("paper-kf", "paper-pf", "default")
 SUFFIX_FORMAT = {".csv": "csv", ".json": "json", ".md": "markdown", ".markdown": "markdown",
@@ -105,27 +104,35 @@ def report(sessions, pipelines, presets, fmt, output, plots_dir, frames):
     loaded = [Session(p) for p in sessions]
     for s in loaded:
         check_session(s)
-    ranges = [parse_frames(frames, len(s)) for s in loaded]
+    ranges = [parse_frame_range(frames, len(s)) for s in loaded]
+    for r in ranges:
+        if r.note:
+            click.secho(r.note, fg="yellow", err=True)
+            break
     rows = []
-    for s, label, (start, stop, step) in zip(loaded, labels_for(loaded), ranges, strict=True):
-        if s.encoders is None:
-            click.secho(f"{label}: no encoders.csv: reporting coverage and gaps only, no errors",
-                        fg="yellow", err=True)
-        pipes = build_pipelines(s, specs)
-        n = len(range(start, stop, step))
-        with click.progressbar(length=n, label=f"report {label}", show_pos=True,
-                               file=sys.stderr) as bar:
-            result = run_replay(s, pipes, start=start, stop=stop, step=step,
-                                progress=lambda _: bar.update(1))
-        for idx, why in result.skipped:
-            click.secho(f"{label}: frame {idx} skipped: {why}", fg="yellow", err=True)
-        session_rows = report_rows(result, label=label)
-        rows += session_rows
-        if plots_dir is not None:
-            from ..evaluation.plots import safe_name, write_plots
+    with stop_on_signals() as stop:
+        for s, label, rng in zip(loaded, labels_for(loaded), ranges, strict=True):
+            if stop.requested:
+                break
+            if s.encoders is None:
+                click.secho(f"{label}: no encoders.csv: reporting coverage and gaps only, "
+                            "no errors", fg="yellow", err=True)
+            with click.progressbar(length=len(rng), label=f"report {label}", show_pos=True,
+                                   file=sys.stderr) as bar:
+                job = run_replay_job(s, specs, frames=rng, progress=lambda _: bar.update(1),
+                                     should_stop=stop, label=label)
+            for idx, why in job.result.skipped:
+                click.secho(f"{label}: frame {idx} skipped: {why}", fg="yellow", err=True)
+            rows += job.rows
+            if job.stopped:
+                click.secho(f"{label}: stopped after frame {job.last_frame}: the report covers "
+                            f"{job.processed} of {len(rng)} frames", fg="yellow", err=True)
+            if plots_dir is not None and job.processed:
+                from ..evaluation.plots import safe_name, write_plots
 
-            written = write_plots(result, session_rows, plots_dir / safe_name(label))
-            click.echo(f"wrote {len(written)} plot(s) to {plots_dir / safe_name(label)}", err=True)
+                written = write_plots(job.result, job.rows, plots_dir / safe_name(label))
+                click.echo(f"wrote {len(written)} plot(s) to {plots_dir / safe_name(label)}",
+                           err=True)
     text = format_report(rows, fmt)
     if output is None:
         click.echo(text, nl=False)
@@ -133,3 +140,7 @@ def report(sessions, pipelines, presets, fmt, output, plots_dir, frames):
         output.parent.mkdir(parents=True, exist_ok=True)
         output.write_text(text, encoding="utf-8")
         click.echo(f"wrote {output} ({fmt}, {len(rows)} row(s))", err=True)
+    if stop.requested:
+        click.secho(f"interrupted by {stop.signal_name}: the report is partial", fg="yellow",
+                    err=True)
+        sys.exit(stop.exit_status)

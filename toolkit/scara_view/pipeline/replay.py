@@ -63,6 +63,12 @@ class ReplayResult:
     traces: list[PipelineTrace]
     encoder: np.ndarray  # (N, 2) radians at the replayed frames' times
     skipped: list[tuple[int, str]]  # frames that could not be decoded
+    stopped: bool = False  # `should_stop` ended the replay before its last frame
+
+    @property
+    def frames(self) -> list[int]:
+        """Session indices of the frames replayed, in order."""
+        return self.traces[0].frames if self.traces else []
 
 
 _DONE = object()
@@ -120,7 +126,8 @@ def build_pipelines(session: Session, specs: Sequence[PipelineSpec], **kwargs) -
 
 def replay(session: Session, pipelines: Sequence[Pipeline], *, start: int = 0,
            stop: int | None = None, step: int = 1,
-           consumers: Sequence[Callable] = (), progress: Callable | None = None) -> ReplayResult:
+           consumers: Sequence[Callable] = (), progress: Callable | None = None,
+           should_stop: Callable[[], bool] | None = None) -> ReplayResult:
     """Stream a session's frames through every pipeline.
 
     Parameters
@@ -133,12 +140,20 @@ def replay(session: Session, pipelines: Sequence[Pipeline], *, start: int = 0,
         Each called as ``consumer(frame, estimates, encoder)`` per frame.
     progress : callable, optional
         Called with ``(frame_index)`` after each frame.
+    should_stop : callable, optional
+        Asked before each frame; when it returns True the replay ends there
+        (``ReplayResult.stopped``), with every frame before it processed and
+        consumed, so a recording and an export hold exactly those frames.
     """
     traces = [PipelineTrace(p.spec.name, p.spec.key) for p in pipelines]
     enc_all = session.encoder_angles()
     encoder_rows = []
     skipped = []
+    stopped = False
     for frame in prefetch(session.frames(start, stop, step)):
+        if should_stop is not None and should_stop():
+            stopped = True
+            break
         enc = enc_all[frame.index]
         encoder_rows.append(enc)
         estimates = [p.step(frame) for p in pipelines]
@@ -151,4 +166,4 @@ def replay(session: Session, pipelines: Sequence[Pipeline], *, start: int = 0,
         if progress is not None:
             progress(frame.index)
     encoder = np.asarray(encoder_rows, dtype=np.float64).reshape(-1, 2)
-    return ReplayResult(session, traces, encoder, skipped)
+    return ReplayResult(session, traces, encoder, skipped, stopped)

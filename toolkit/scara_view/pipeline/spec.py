@@ -51,6 +51,32 @@ class PipelineSpec:
         """The name as an entity-path part (``contour-kalman``)."""
         return re.sub(r"[^A-Za-z0-9_-]+", "-", self.name).strip("-")
 
+    def text(self, **pipeline_options) -> str:
+        """This pipeline written out in full, for ``-p``, with pipeline-level options changed.
+
+        A preset comes back as the detector and tracker it stands for, so a
+        hint can tell a user how to change one option of the very pipeline
+        they ran.
+
+        Examples
+        --------
+        >>> PRESETS["paper-pf"].text(tol_mm=60)
+        'hsv-particle(preset=paper)+none(base=origin,tol_mm=60)'
+        """
+        tracker_opts = dict(self.tracker_options)
+        level = {"base": self.base, "tol_mm": self.tol_mm, **pipeline_options}
+        if level["base"] != "fixed":
+            tracker_opts["base"] = level["base"]
+        if level["tol_mm"] is not None:
+            tol = float(level["tol_mm"])
+            tracker_opts["tol_mm"] = int(tol) if tol.is_integer() else tol
+
+        def part(name, opts):
+            inner = ",".join(f"{k}={v}" for k, v in opts.items())
+            return f"{name}({inner})" if inner else name
+
+        return f"{part(self.detector, self.detector_options)}+{part(self.tracker, tracker_opts)}"
+
 
 PRESETS: dict[str, PipelineSpec] = {
     # The paper's Kalman pipeline: plain HSV masks, circular contours >= 900 px^2 (at 1920x1440),

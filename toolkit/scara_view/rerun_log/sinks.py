@@ -44,7 +44,7 @@ def output_options(fn):
     """Click options ``--save / --spawn / --connect / --serve``, passed on as ``output=Output``."""
 
     @click.option("--save", "save", type=click.Path(dir_okay=False, path_type=Path),
-                  help="Write the recording to this .rrd file (default: ./<session>-<command>.rrd,"
+                  help="Write the recording to this .rrd file (default: ./<session folder>-<command>.rrd,"
                        " unless a viewer option is given).")
     @click.option("--spawn", is_flag=True,
                   help="Open a native Rerun viewer (needs a display).")
@@ -75,7 +75,7 @@ def _free_port() -> int:
 def _rerun_exe() -> str:
     exe = shutil.which("rerun") or os.path.join(os.path.dirname(sys.executable), "rerun")
     if not os.path.exists(exe):
-        raise click.ClickException("the 'rerun' viewer binary is not installed (pip install rerun-sdk)")
+        raise OutputError("the 'rerun' viewer binary is not installed (pip install rerun-sdk)")
     return exe
 
 
@@ -92,7 +92,7 @@ def _start_local_server() -> tuple[subprocess.Popen, str, str]:
         with contextlib.suppress(OSError), socket.create_connection(("127.0.0.1", grpc_port), 0.2):
             break
         if proc.poll() is not None:
-            raise click.ClickException("the rerun web viewer failed to start")
+            raise OutputError("the rerun web viewer failed to start")
         time.sleep(0.2)
     grpc = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
     return proc, grpc, f"http://127.0.0.1:{web_port}/?url={grpc}"
@@ -111,8 +111,20 @@ def _stop_server(proc: subprocess.Popen) -> None:
         os.killpg(proc.pid, signal.SIGKILL)
 
 
-def default_rrd(session_name: str, command: str) -> Path:
-    return Path.cwd() / f"{session_name}-{command}.rrd"
+class OutputError(click.ClickException):
+    """A recording that cannot go where it was asked to; one line, exit status 2."""
+
+    exit_code = 2
+
+
+def default_rrd(session_root, command: str) -> Path:
+    """``./<session folder>-<command>.rrd``: named after the folder, which is unique on disk.
+
+    (Manifest names are not: every ``simulate -e i`` session is called
+    ``sim-i``, and two replays would write over each other.)
+    """
+    name = Path(session_root).resolve().name or "session"
+    return Path.cwd() / f"{name}-{command}.rrd"
 
 
 @contextlib.contextmanager
@@ -136,7 +148,7 @@ def open_recording(output: Output, *, recording_name: str, default_path: Path,
     rerun.RecordingStream
     """
     if output.spawn and not has_display():
-        raise click.ClickException(
+        raise OutputError(
             "--spawn needs a display and there is none here (no DISPLAY); "
             "use --save FILE.rrd and open it elsewhere with `rerun FILE.rrd`, or --serve"
         )
@@ -144,9 +156,11 @@ def open_recording(output: Output, *, recording_name: str, default_path: Path,
     rec.send_recording_name(recording_name)
     sinks = []
     path = output.save or (None if output.any_viewer() else default_path)
+    replaced = False
     if path is not None:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
+        replaced = path.exists()
         sinks.append(rr.FileSink(str(path)))
     server = None
     if output.serve:
@@ -169,7 +183,8 @@ def open_recording(output: Output, *, recording_name: str, default_path: Path,
     finally:
         rec.flush()
         if path is not None and ok:
-            echo(f"wrote {path}  (open it with: rerun {path})")
+            what = "replaced" if replaced else "wrote"
+            echo(f"{what} {path}  (open it with: rerun {path})")
         if server is not None:
             try:
                 if ok:

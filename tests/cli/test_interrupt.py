@@ -1,0 +1,62 @@
+"""Ctrl-C and SIGTERM during `scara-view replay`: stop at a frame, keep everything done, say so."""
+
+import csv
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from rerun.chunk import RrdReader
+
+DEMO = Path(__file__).resolve().parents[2] / "sessions" / "demo"
+N = 240  # the demo's 40 frames, six times over: a few seconds of replay
+
+
+@pytest.fixture(scope="module")
+def long_session(tmp_path_factory):
+    root = tmp_path_factory.mktemp("long") / "long"
+    shutil.copytree(DEMO, root, ignore=shutil.ignore_patterns("frames", "truth", "frames.csv", "annotations.csv"))
+    (root / "frames").mkdir()
+    demo = sorted((DEMO / "frames").iterdir())
+    for i in range(N):
+        shutil.copyfile(demo[i % len(demo)], root / "frames" / f"frame_{i:04d}.jpg")
+    return root
+
+
+def _frames_in(rrd: Path) -> set[int]:
+    out = set()
+    for chunk in RrdReader(rrd).stream().filter(content="/joints/joint1/encoder",
+                                                 is_static=False).to_chunks():
+        out |= set(chunk.to_record_batch().column("frame").to_pylist())
+    return out
+
+
+@pytest.mark.parametrize("sig, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_an_interrupted_replay_keeps_every_processed_frame(long_session, tmp_path, sig, status):
+    export, rrd = tmp_path / "e.csv", tmp_path / "r.rrd"
+    exe = Path(sys.executable).with_name("scara-view")
+    proc = subprocess.Popen([str(exe), "replay", str(long_session), "--export", str(export),
+                             "--save", str(rrd), "--undistort-every", "0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    partial = tmp_path / ".e.csv.partial"  # opened once the signal handlers are in place
+    deadline = time.monotonic() + 60
+    while not partial.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    time.sleep(0.3)  # let some frames go by
+    assert proc.poll() is None, "the replay ended before it could be interrupted"
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == status, err
+    assert "Traceback" not in err
+    rows = list(csv.DictReader(export.open()))
+    k = len(rows)
+    assert 0 < k < N
+    assert [int(r["frame"]) for r in rows] == list(range(k))
+    assert f"stopped after frame {k - 1}" in err.strip().splitlines()[-1]
+    assert "(partial)" in out and f"stopped up to frame {k - 1}" in err
+    assert _frames_in(rrd) == set(range(k))  # readable, and holds exactly those frames
+    assert not partial.exists()

@@ -1,0 +1,217 @@
+"""Replay a session through pipelines into a recording and an export: the body of
+``replay`` and ``compare``, callable without click.
+
+::
+
+    job = run_replay_job(session, specs, recording=rec, export="out.csv")
+    job.rows          # report rows: errors, coverage and gaps per pipeline
+    job.stopped       # True when `should_stop` ended it early (Ctrl-C)
+
+What a job keeps is the small per-frame record of `pipeline.replay` (never the
+images). An export is written as rows arrive; when the job fails it is thrown
+away (an existing file of that name is left as it was), when it is stopped it
+is kept with every processed row.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..evaluation.report import ReportRow, report_rows
+from ..pipeline.export import EstimateWriter
+from ..pipeline.replay import ReplayResult, build_pipelines, replay
+from ..pipeline.spec import PipelineSpec
+from ..rerun_log.frames import ReplayLogger
+from ..session.session import Session
+from .selection import FrameRange
+
+
+@dataclass(frozen=True)
+class LogOptions:
+    """What a replay logs to its recording besides overlays and series.
+
+    Attributes
+    ----------
+    images : bool
+        The raw camera frames.
+    undistort_every : int
+        Log the undistorted frame every N-th frame (0: never).
+    undistort_scale : float
+        Its size relative to the raw frame.
+    """
+
+    images: bool = True
+    undistort_every: int = 1
+    undistort_scale: float = 0.5
+
+
+@dataclass
+class ReplayJobResult:
+    """What a replay job did.
+
+    Attributes
+    ----------
+    result : ReplayResult
+        Per-frame traces of every pipeline.
+    rows : list of ReportRow
+        `evaluation.report.report_rows` of `result`: what ``report`` prints.
+    frames : FrameRange
+        The frames asked for.
+    elapsed_s : float
+        Wall time of the frame loop.
+    export : Path or None
+        The export written (complete, or partial when `stopped`).
+    export_rows : int
+    export_replaced : bool
+        An existing file of that name was replaced.
+    warnings : list of str
+        Set-up problems found before the first frame (no calibration, ...).
+    specs : list of PipelineSpec
+    tol_mm : list of float
+        The geometric gate each pipeline used (`Pipeline.tol`).
+    """
+
+    result: ReplayResult
+    rows: list[ReportRow]
+    frames: FrameRange
+    elapsed_s: float
+    export: Path | None = None
+    export_rows: int = 0
+    export_replaced: bool = False
+    warnings: list[str] = field(default_factory=list)
+    specs: list[PipelineSpec] = field(default_factory=list)
+    tol_mm: list[float] = field(default_factory=list)
+
+    @property
+    def processed(self) -> int:
+        """Frames processed."""
+        return len(self.result.frames)
+
+    @property
+    def stopped(self) -> bool:
+        """True when the job was stopped before its last frame."""
+        return self.result.stopped
+
+    @property
+    def last_frame(self) -> int | None:
+        """Session index of the last frame processed (None before the first)."""
+        f = self.result.frames
+        return f[-1] if f else None
+
+    @property
+    def rate(self) -> float:
+        """Frames per second of the frame loop."""
+        return self.processed / self.elapsed_s if self.elapsed_s > 0 else float("nan")
+
+
+def check_calibration(session: Session) -> list[str]:
+    """Set-up problems that keep a replay from giving angles, as warning lines.
+
+    Raises
+    ------
+    ValueError
+        A ``camera.yaml`` made for another image size than the frames': every
+        pixel would be undistorted wrongly.
+    """
+    warnings = []
+    if session.camera is None or session.plane is None:
+        missing = [n for n, v in (("camera.yaml", session.camera), ("plane.yaml", session.plane))
+                   if v is None]
+        warnings.append(
+            f"no {' or '.join(missing)} in {session.calibration_dir}: markers are tracked in "
+            f"pixels but no joint angles are computed. Run `scara-view calibrate {session.root}` "
+            "first.")
+    cam = session.camera
+    if cam is not None and tuple(cam.image_size) != tuple(session.image_size):
+        raise ValueError(
+            f"{session.calibration_dir / 'camera.yaml'}: calibrated for {cam.image_size[0]}x"
+            f"{cam.image_size[1]} but the frames are {session.image_size[0]}x"
+            f"{session.image_size[1]}")
+    return warnings
+
+
+def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
+                   frames: FrameRange | None = None, recording=None,
+                   log: LogOptions = LogOptions(), export=None,
+                   progress: Callable[[int], None] | None = None,
+                   should_stop: Callable[[], bool] | None = None,
+                   label: str | None = None) -> ReplayJobResult:
+    """Stream `session` through `specs`, logging to `recording` and writing `export`.
+
+    Parameters
+    ----------
+    session : Session
+    specs : sequence of PipelineSpec
+    frames : FrameRange, optional
+        Default: every frame.
+    recording : rerun.RecordingStream, optional
+        Where to log (its sinks opened by the caller, e.g. with
+        `rerun_log.sinks.open_recording`); None logs nothing.
+    log : LogOptions
+    export : path, optional
+        Write the estimates CSV here (the contract's export columns).
+    progress : callable, optional
+        Called with each processed frame's index.
+    should_stop : callable, optional
+        Asked before each frame (e.g. a `StopFlag`); True stops the job there
+        and keeps what was done.
+    label : str, optional
+        The session's name in the report rows.
+
+    Returns
+    -------
+    ReplayJobResult
+
+    Raises
+    ------
+    ValueError
+        A set-up that cannot run (see `check_calibration`, bad plugin options).
+    """
+    frames = frames or FrameRange(0, len(session), 1)
+    warnings = check_calibration(session)
+    pipes = build_pipelines(session, specs)
+    consumers = []
+    logger = None
+    if recording is not None:
+        logger = ReplayLogger(recording, session.manifest, [s.key for s in specs],
+                              camera=session.camera, plane=session.plane,
+                              undistort_every=log.undistort_every,
+                              undistort_scale=log.undistort_scale, log_images=log.images)
+        logger.log_static()
+        consumers.append(logger.log_frame)
+    writer = None
+    written = [0]
+    replaced = export is not None and Path(export).exists()
+    if export is not None:
+        writer = EstimateWriter(export, session.manifest.marker_names)
+
+        def write(frame, estimates, enc):
+            for est in estimates:
+                writer.write(est)
+            written[0] += len(estimates)
+
+        consumers.append(write)
+    t0 = time.perf_counter()
+    try:
+        result = replay(session, pipes, start=frames.start, stop=frames.stop, step=frames.step,
+                        consumers=consumers, progress=progress, should_stop=should_stop)
+    except KeyboardInterrupt:
+        if writer is not None:
+            writer.close()  # stopped hard: keep the rows written so far
+        raise
+    except BaseException:
+        if writer is not None:
+            writer.abort()
+        raise
+    finally:
+        if logger is not None:
+            logger.close()
+    elapsed = time.perf_counter() - t0
+    if writer is not None:
+        writer.close()
+    return ReplayJobResult(result, report_rows(result, label=label), frames, elapsed,
+                           None if export is None else Path(export), written[0], replaced, warnings,
+                           list(specs), [p.tol for p in pipes])
