@@ -1,7 +1,6 @@
 """Ctrl-C and SIGTERM during `scara-view replay`: stop at a frame, keep everything done, say so."""
 
 import csv
-import os
 import shutil
 import signal
 import subprocess
@@ -19,7 +18,8 @@ N = 240  # the demo's 40 frames, six times over: a few seconds of replay
 @pytest.fixture(scope="module")
 def long_session(tmp_path_factory):
     root = tmp_path_factory.mktemp("long") / "long"
-    shutil.copytree(DEMO, root, ignore=shutil.ignore_patterns("frames", "truth", "frames.csv", "annotations.csv"))
+    shutil.copytree(DEMO, root, ignore=shutil.ignore_patterns("frames", "truth", "frames.csv",
+                                                              "annotations.csv"))
     (root / "frames").mkdir()
     demo = sorted((DEMO / "frames").iterdir())
     for i in range(N):

@@ -108,3 +108,37 @@ def test_bad_plugin_options_are_one_line(pipeline, words):
     r = CliRunner().invoke(cli, ["replay", str(DEMO), "--frames", "0:2", "-p", pipeline])
     assert r.exit_code == 2, r.output
     assert words in r.output and "Traceback" not in r.output
+
+
+def test_the_readme_command_writes_the_recording_where_the_user_stands(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    r = CliRunner().invoke(cli, ["replay", str(DEMO), "--frames", "0:3", "--no-images"])
+    assert r.exit_code == 0, r.output
+    rrd = tmp_path / "demo-replay.rrd"
+    assert f"wrote {rrd}" in r.output
+    assert "/joints/joint1/contour-kalman" in RrdReader(rrd).store().schema().entity_paths()
+    again = CliRunner().invoke(cli, ["replay", str(DEMO), "--frames", "0:3", "--no-images"])
+    assert again.exit_code == 0 and f"replaced {rrd}" in again.output
+
+
+def test_sessions_with_the_same_name_do_not_overwrite_each_other(tmp_path, monkeypatch):
+    # Every `simulate -e i` session is named sim-i in its manifest: the folder names the output.
+    for name in ("a", "b"):
+        shutil.copytree(DEMO, tmp_path / name, ignore=shutil.ignore_patterns("truth"))
+    monkeypatch.chdir(tmp_path)
+    for name in ("a", "b"):
+        r = CliRunner().invoke(cli, ["replay", name, "--frames", "0:2", "--no-images"])
+        assert r.exit_code == 0, r.output
+        assert f"wrote {tmp_path / f'{name}-replay.rrd'}" in r.output
+    assert not (tmp_path / "demo-replay.rrd").exists()
+
+
+def test_one_frame_and_a_clamped_range_are_said(tmp_path):
+    r = CliRunner().invoke(cli, ["replay", str(DEMO), "--frames", "9", "--no-images",
+                                 "--save", str(tmp_path / "r.rrd"), "--export",
+                                 str(tmp_path / "e.csv")])
+    assert r.exit_code == 0, r.output
+    assert [x["frame"] for x in csv.DictReader((tmp_path / "e.csv").open())] == ["9"]
+    r = CliRunner().invoke(cli, ["replay", str(DEMO), "--frames", "38:100", "--no-images",
+                                 "--save", str(tmp_path / "r.rrd")])
+    assert r.exit_code == 0 and "frames 38-39 are replayed" in r.output
