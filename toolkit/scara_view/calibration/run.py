@@ -27,6 +27,18 @@ from .intrinsics import MIN_VIEWS, IntrinsicsResult, View, calibrate_intrinsics
 from .plane import PlaneResult, board_to_world_points, fit_plane
 from .targets import UNREADABLE, TargetDetection, detect_target, likely_cause, orient_chessboard
 
+# Residuals no correct fit has: a fit this poor comes from a target that is not the one the
+# manifest describes (other squares, size or dictionary), and is refused, not written.
+ABSURD_RMS_PX = 10.0
+ABSURD_PLANE_RMS_MM = 10.0
+
+
+def _check_target_advice(spec: TargetSpec, table: str) -> str:
+    what = "'squares', 'square_mm' and 'dictionary'" if spec.kind == "charuco" else \
+        "'squares' (inner corners are squares - 1) and 'square_mm'"
+    return (f"check {table} {what} against the board in the photos (squares are counted "
+            "along x, then y)")
+
 
 @dataclass
 class CalibrationRun:
@@ -201,6 +213,13 @@ def calibrate_session(session, *, force: bool = False, keep_outliers: bool = Fal
                                        rejected=rejected)
         except ValueError as e:
             raise SessionError(session.calibration_dir / "intrinsics", str(e)) from None
+        if not res.rms_px <= ABSURD_RMS_PX:
+            raise SessionError(
+                session.calibration_dir / "intrinsics",
+                f"the camera fit's RMS is {res.rms_px:.1f} px (a sound one is under 1 px): no "
+                "lens gives residuals like these, so the photos do not show the target the "
+                f"manifest describes; {_check_target_advice(spec, '[calibration.intrinsics]')}. "
+                "Nothing was written")
         run.intrinsics = res
         run.camera = res.camera
         run.warnings += res.warnings
@@ -261,6 +280,12 @@ def calibrate_session(session, *, force: bool = False, keep_outliers: bool = Fal
         if not np.allclose(M.T @ M, np.eye(2), atol=1e-3):
             pres.warnings.append("board_to_world is not a rotation (or mirror): its scale or "
                                  "shear makes the pose-based offset inexact")
+        if not (pres.rms_px <= ABSURD_RMS_PX and pres.rms_mm <= ABSURD_PLANE_RMS_MM):
+            raise SessionError(
+                photo, f"the plane fit's RMS is {pres.rms_mm:.1f} mm ({pres.rms_px:.1f} px; a "
+                "sound one is well under 1 mm): the photo does not show the target the "
+                f"manifest describes; {_check_target_advice(spec, '[calibration.plane]')}. "
+                "Nothing was written")
         run.plane = pres
         run.warnings += pres.warnings
         if write:

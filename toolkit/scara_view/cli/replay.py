@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from ..jobs import LogOptions, parse_frame_range, resolve_specs, run_replay_job, stop_on_signals
+from ..jobs.replay_job import check_setup
 from ..jobs.summary import WARN, summary_lines
 from ..pipeline.spec import PRESETS
 from ..rerun_log.blueprints import blueprint_for
@@ -75,6 +76,8 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
     rng = parse_frame_range(frames, len(session))
     if rng.note:
         click.secho(rng.note, fg="yellow", err=True)
+    for w in check_setup(session):
+        click.secho(f"warning: {w}", fg="yellow", err=True)
     keys = [s.key for s in specs]
     log = LogOptions(images=log_images, undistort_every=undistort_every,
                      undistort_scale=undistort_scale)
@@ -87,8 +90,6 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
             job = run_replay_job(session, specs, frames=rng, recording=rec, log=log,
                                  export=export, progress=lambda _: bar.update(1),
                                  should_stop=stop)
-        for w in job.warnings:
-            click.secho(f"warning: {w}", fg="yellow", err=True)
         echo_lines(summary_lines(job))
     if stop.requested:
         last = job.last_frame

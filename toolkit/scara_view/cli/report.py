@@ -10,6 +10,7 @@ import click
 from .. import plugins
 from ..evaluation.report import FORMATS, format_report
 from ..jobs import parse_frame_range, resolve_specs, run_replay_job, stop_on_signals
+from ..jobs.replay_job import check_setup
 from ..pipeline.spec import parse_pipeline
 from ..session.session import Session
 from .main import UserError, friendly_errors
@@ -104,6 +105,8 @@ def report(sessions, pipelines, presets, fmt, output, plots_dir, frames):
     loaded = [Session(p) for p in sessions]
     for s in loaded:
         check_session(s)
+        for w in check_setup(s):
+            click.secho(f"warning: {w}", fg="yellow", err=True)
     ranges = [parse_frame_range(frames, len(s)) for s in loaded]
     for r in ranges:
         if r.note:

@@ -14,8 +14,12 @@ def _size(ctx, param, value):
         w, h = (int(v) for v in value.lower().split("x"))
     except ValueError:
         raise click.BadParameter(f"{value!r} is not WIDTHxHEIGHT, e.g. 1920x1440") from None
-    if w < 32 or h < 32:
-        raise click.BadParameter(f"{value!r} is too small (at least 32x32)")
+    if w < 64 or h < 48:
+        raise click.BadParameter(f"{value!r} is too small (at least 64x48)")
+    if not 0.5 <= w / h <= 2.0:
+        raise click.BadParameter(
+            f"{value!r}: the simulated camera's view is set by the width, so WIDTH/HEIGHT must be "
+            "between 1/2 and 2 (e.g. 1920x1440, 960x720, 1280x720)")
     return w, h
 
 
@@ -72,4 +76,5 @@ def simulate(out, experiment, n_frames, size, seed, lens, fps, distractors, plan
         n_intrinsics=intrinsics_photos,
         name=name, force=force, progress=lambda msg: click.echo(msg, err=True),
     )
-    click.echo(f"session {path}: {n_frames} frames in {time.perf_counter() - t0:.1f} s")
+    click.echo(f"wrote session {path}: {n_frames} frames ({(n_frames - 1) / fps:g} s of recording "
+               f"at {fps:g} frames/s); rendering took {time.perf_counter() - t0:.1f} s")

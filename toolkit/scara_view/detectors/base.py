@@ -124,7 +124,9 @@ class Detector(ABC):
         self.image_size = (int(image_size[0]), int(image_size[1]))
         self.camera = camera
         if options:
-            raise TypeError(f"{type(self).__name__} got unknown options: {', '.join(options)}")
+            from ..plugins import unknown_options_message
+
+            raise TypeError(unknown_options_message(type(self), options))
 
     @abstractmethod
     def detect(self, frame: Frame, hints: Mapping[str, SearchHint] | None = None,

@@ -92,8 +92,19 @@ class BlobDetector(Detector):
         Blob response threshold; default per method (`DEFAULT_THRESHOLD`).
     num_sigma : int
         Scales tried by LoG and DoH.
-    diameter_px, min_diameter_px, max_diameter_px, min_area, min_circularity, centre
-        Of the blob sizes and the full-scale refinement; as the contour detector's.
+    diameter_px : (float, float), optional
+        Accepted apparent marker diameters in pixels, as the contour
+        detector's (or the flat options ``min_diameter_px``, ``max_diameter_px``).
+    min_diameter_px, max_diameter_px : float, optional
+        The smallest and largest apparent marker diameter accepted, pixels.
+    min_area : float, optional
+        Smallest blob area in px^2 of the full-scale refinement; default half
+        the smallest disc.
+    min_circularity : float
+        Smallest circularity of the full-scale refinement (1 a disc, 0.5 a 2:1
+        ellipse); default 0.7.
+    centre : {'limb', 'circle', 'centroid', 'ellipse', 'enclosing'}
+        Sub-pixel centre method of the refinement, as the contour detector's.
     """
 
     name = "blob"

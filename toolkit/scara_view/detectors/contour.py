@@ -408,7 +408,10 @@ class ContourDetector(Detector):
         Smallest blob area in px^2; default half the smallest disc. The paper
         used 900 px^2 at 1920x1440.
     min_circularity : float
-        Default 0.7 (a 1.4:1 ellipse).
+        Smallest circularity of a candidate (1 a disc, 0.5 a 2:1 ellipse);
+        default 0.7 (a 1.4:1 ellipse).
+    min_diameter_px, max_diameter_px : float, optional
+        The smallest and largest apparent marker diameter accepted, pixels.
     centre : {'limb', 'circle', 'centroid', 'ellipse', 'enclosing'}
         Sub-pixel centre method (see the module docstring).
     open_px, close_px : int, optional

@@ -51,9 +51,10 @@ class ErrorStats:
     def of(cls, err) -> ErrorStats:
         e = np.asarray(err, dtype=np.float64)
         e = e[np.isfinite(e)]
+        nan = float("nan")
         if e.size == 0:
-            nan = float("nan")
             return cls(0, nan, nan, nan, nan, nan)
         a = np.abs(e)
-        return cls(int(e.size), float(e.mean()), float(e.std(ddof=1)) if e.size > 1 else 0.0,
+        # The sample std of one value is undefined (NaN, shown as "-"), not 0.
+        return cls(int(e.size), float(e.mean()), float(e.std(ddof=1)) if e.size > 1 else nan,
                    float(a.mean()), float(np.sqrt(np.mean(e * e))), float(np.percentile(a, 95)))

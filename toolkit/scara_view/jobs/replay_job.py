@@ -25,6 +25,7 @@ from ..pipeline.export import EstimateWriter
 from ..pipeline.replay import ReplayResult, build_pipelines, replay
 from ..pipeline.spec import PipelineSpec
 from ..rerun_log.frames import ReplayLogger
+from ..session.calibration_files import plane_rms_problem
 from ..session.session import Session
 from .selection import FrameRange
 
@@ -107,8 +108,11 @@ class ReplayJobResult:
         return self.processed / self.elapsed_s if self.elapsed_s > 0 else float("nan")
 
 
-def check_calibration(session: Session) -> list[str]:
-    """Set-up problems that keep a replay from giving angles, as warning lines.
+def check_setup(session: Session) -> list[str]:
+    """Set-up problems that keep a replay from giving angles it can trust, as warning lines.
+
+    No calibration; a ``plane.yaml`` whose own RMS says it cannot be right;
+    encoder angles that look like degrees.
 
     Raises
     ------
@@ -130,6 +134,12 @@ def check_calibration(session: Session) -> list[str]:
             f"{session.calibration_dir / 'camera.yaml'}: calibrated for {cam.image_size[0]}x"
             f"{cam.image_size[1]} but the frames are {session.image_size[0]}x"
             f"{session.image_size[1]}")
+    if session.plane is not None:
+        bad_fit = plane_rms_problem(session.calibration_dir / "plane.yaml", session.plane)
+        if bad_fit:
+            warnings.append(bad_fit)
+    if session.encoders is not None:
+        warnings += session.encoders.unit_problems(session.root / "encoders.csv")
     return warnings
 
 
@@ -168,10 +178,10 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
     Raises
     ------
     ValueError
-        A set-up that cannot run (see `check_calibration`, bad plugin options).
+        A set-up that cannot run (see `check_setup`, bad plugin options).
     """
     frames = frames or FrameRange(0, len(session), 1)
-    warnings = check_calibration(session)
+    warnings = check_setup(session)
     pipes = build_pipelines(session, specs)
     consumers = []
     logger = None

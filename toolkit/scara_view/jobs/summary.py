@@ -35,6 +35,29 @@ def geometry_hint(spec, tol_mm: float) -> str:
             "off they were)")
 
 
+def off_the_arm(trace, tol_mm: float, share: float = 0.5) -> list[tuple[str, int, float]]:
+    """Markers whose candidates land far off the arm's circles in most frames.
+
+    A candidate more than ``4 tol_mm`` off the circle it must lie on is not a
+    rough calibration but a wrong one (or wrong link lengths), when it happens
+    in at least `share` of the frames.
+
+    Returns
+    -------
+    list of (marker, frames, median mm off)
+    """
+    import numpy as np
+
+    out = []
+    n = len(trace.frames)
+    for name, misfits in trace.marker_misfit.items():
+        m = np.asarray(misfits, dtype=np.float64)
+        far = m[np.isfinite(m) & (m > 4 * tol_mm)]
+        if n and far.size >= max(2, share * n):
+            out.append((name, int(far.size), float(np.median(far))))
+    return out
+
+
 def summary_lines(job: ReplayJobResult, *, table: bool = True) -> list[tuple[str, str]]:
     """The lines printed after a replay job.
 
@@ -74,7 +97,15 @@ def summary_lines(job: ReplayJobResult, *, table: bool = True) -> list[tuple[str
             text = ", ".join(f"{c} {k}" for c, k in causes.items())
             out.append((INFO, f"{r.pipeline}: {len(r.gaps)} gap(s), {r.gap_frames} frame(s) "
                               f"without a measurement: {text}"))
-        if causes.get(REJECTED_GEOMETRY, 0) >= max(2, 0.2 * r.summary.frames) and i < len(job.specs):
+        far = off_the_arm(res.traces[i], job.tol_mm[i]) if i < len(job.specs) else []
+        for name, k, off in far:
+            out.append((WARN, f"{r.pipeline}: the {name} candidates land far off the arm's "
+                              f"circles in {k} of {r.summary.frames} frames (median {off:.0f} mm "
+                              f"off, gate {job.tol_mm[i]:.0f} mm): the calibration (plane.yaml) "
+                              "or [arm] link_lengths_mm does not fit this rig; check "
+                              "`scara-view info`, then recalibrate"))
+        if (not far and causes.get(REJECTED_GEOMETRY, 0) >= max(2, 0.2 * r.summary.frames)
+                and i < len(job.specs)):
             out.append((WARN, geometry_hint(job.specs[i], job.tol_mm[i])))
     if job.stopped:
         last = job.last_frame

@@ -106,7 +106,10 @@ def choose(obs: MarkerObservation, world: np.ndarray | None, constraint: Constra
             # A near miss may be a rough calibration; a far one is another object.
             detail += ("; tol_mm= raises it for a rough calibration)"
                        if misfit < 4 * constraint.tol else ")")
-        miss = MarkerObservation.miss(obs.marker, f"{REJECTED_GEOMETRY}: {detail}", **obs.extra)
+        extra = dict(obs.extra)
+        if misfit is not None and np.isfinite(misfit):
+            extra["misfit_mm"] = misfit  # how far the closest candidate was off its circle
+        miss = MarkerObservation.miss(obs.marker, f"{REJECTED_GEOMETRY}: {detail}", **extra)
         miss.candidates, miss.candidate_scores = cands, scores
         return miss
     i = int(np.argmin(np.where(ok, cost, np.inf)))

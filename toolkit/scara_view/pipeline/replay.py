@@ -34,6 +34,8 @@ class PipelineTrace:
     tip: list[tuple[float, float]] = field(default_factory=list)
     marker_status: dict[str, list[str]] = field(default_factory=dict)
     marker_reason: dict[str, list[str]] = field(default_factory=dict)
+    # mm its closest candidate lay off the arm's circle when the geometry turned it away, else NaN
+    marker_misfit: dict[str, list[float]] = field(default_factory=dict)
 
     def add(self, est: FrameEstimate) -> None:
         self.frames.append(est.index)
@@ -44,6 +46,9 @@ class PipelineTrace:
         for name, me in est.markers.items():
             self.marker_status.setdefault(name, []).append(me.status)
             self.marker_reason.setdefault(name, []).append(me.reason)
+            obs = me.observation
+            misfit = obs.extra.get("misfit_mm", np.nan) if obs is not None else np.nan
+            self.marker_misfit.setdefault(name, []).append(float(misfit))
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {

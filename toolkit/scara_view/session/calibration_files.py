@@ -126,11 +126,35 @@ def read_plane(path) -> PlaneHomography:
         raise SessionError(path, str(e)) from None
 
 
+def _default_file_mode() -> int:
+    """The mode ``open()`` gives a new file here: 0o666 less the user's umask."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+#: The plane fit's RMS above which `info` and `replay` say it cannot be right: a sound
+#: calibration is well under a millimetre, a rough one a few.
+SUSPECT_PLANE_RMS_MM = 5.0
+
+
+def plane_rms_problem(path, plane: PlaneHomography) -> str | None:
+    """A line saying why a ``plane.yaml``'s own RMS is too high to trust, or None."""
+    if not np.isfinite(plane.rms_mm) or plane.rms_mm <= SUSPECT_PLANE_RMS_MM:
+        return None
+    return (f"{path}: the plane fit's RMS is {plane.rms_mm:.1f} mm (a sound calibration is "
+            f"well under {SUSPECT_PLANE_RMS_MM:g} mm): every marker is mapped that far off the "
+            "arm; check [calibration.plane] (squares, square_mm, dictionary) against the board "
+            "in calibration/plane.* and run `scara-view calibrate --force` again")
+
+
 def _atomic_write(path: Path, write) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=".yaml", dir=path.parent)
     os.close(fd)
     try:
+        # mkstemp makes the file 0600; the calibration is an output like any other.
+        os.chmod(tmp, _default_file_mode())
         fs = cv2.FileStorage(tmp, cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_FORMAT_YAML)
         try:
             write(fs)

@@ -33,6 +33,26 @@ class EncoderTrack:
     t: np.ndarray
     joints: np.ndarray
     source: str = "radians"  # or "counts"
+    raw_range: np.ndarray | None = None  # (2, 2): min and max per joint of the file's values
+
+    def unit_problems(self, path) -> list[str]:
+        """Lines saying why the angles look like degrees, not radians (empty when they do not).
+
+        A SCARA joint turns less than a full turn, so a value outside
+        ``[-2 pi, 2 pi]`` or a span wider than ``2 pi`` is not an angle in
+        radians; values like these are almost always degrees.
+        """
+        if self.source != "radians" or self.raw_range is None:
+            return []
+        out = []
+        for j, (lo, hi) in enumerate(self.raw_range, start=1):
+            if max(abs(lo), abs(hi)) > 2 * np.pi or hi - lo > 2 * np.pi:
+                out.append(
+                    f"{path}: joint{j} runs from {lo:g} to {hi:g}, which is not an angle in "
+                    "radians (outside [-2 pi, 2 pi] or wider than a turn): encoders.csv holds "
+                    "radians; if these are degrees, convert them (radians = degrees * pi / "
+                    "180) or give counts with [arm] counts_per_rev")
+        return out
 
     def at(self, t) -> np.ndarray:
         """Joint angles at times `t`, interpolated linearly.
@@ -125,7 +145,9 @@ def read_encoders(path: Path, counts_per_rev=None, zero_counts=(0.0, 0.0)) -> En
             f"(line {table.rows[i][0]})", f"line {table.rows[i + 1][0]}",
         )
     joints = a[:, 1:3]
+    raw_range = np.stack([joints.min(axis=0), joints.max(axis=0)], axis=1)
     if source == "counts":
         cpr = np.asarray(counts_per_rev, dtype=np.float64)
         joints = 2 * np.pi * (joints - np.asarray(zero_counts, dtype=np.float64)) / cpr
-    return EncoderTrack(a[:, 0].copy(), np.asarray(wrap_angle(joints)).reshape(-1, 2), source)
+    return EncoderTrack(a[:, 0].copy(), np.asarray(wrap_angle(joints)).reshape(-1, 2), source,
+                        raw_range)

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .annotations import read_annotations
-from .calibration_files import read_camera, read_plane
+from .calibration_files import plane_rms_problem, read_camera, read_plane
 from .errors import SessionError
 from .session import Session
 
@@ -171,6 +171,9 @@ def inspect_session(session: Session, *, decode: bool = True,
         else:
             rms = f"rms {plane.rms_mm:.3f} mm" if np.isfinite(plane.rms_mm) else "rms unknown"
             lines.append(f"plane.yaml: {rms}")
+            bad_fit = plane_rms_problem(plane_path, plane)
+            if bad_fit:
+                rep.problem(bad_fit)
             if not cam_path.is_file():
                 rep.problem(f"{plane_path}: present without camera.yaml (pixels cannot be "
                             "undistorted to the plane)")
@@ -202,6 +205,8 @@ def inspect_session(session: Session, *, decode: bool = True,
             lo, hi = enc.span
             rep.add("encoders", f"{len(enc)} samples in {enc.source}, {lo:.3f} .. {hi:.3f} s "
                     f"(frames {t[0]:.3f} .. {t[-1]:.3f} s)", f"frames covered: {k} of {n}")
+            for p in enc.unit_problems(enc_path):
+                rep.problem(p)
             if k < n:
                 idx = np.flatnonzero(~covered)
                 rep.problem(f"{enc_path}: samples span {lo:.3f} .. {hi:.3f} s and do not cover "

@@ -157,8 +157,12 @@ def _hsv_ranges(path, v, where):
                                    f"{where}.hsv_ranges[{i}][{j}]")
             h, s, val = (int(x) for x in trip)
             if not (0 <= h <= 179 and 0 <= s <= 255 and 0 <= val <= 255):
+                hint = ""
+                if 179 < h <= 360:
+                    hint = (f"; OpenCV's hue is degrees / 2, so a hue of {h} degrees is "
+                            f"{round(h / 2) % 180} here")
                 raise SessionError(
-                    path, f"HSV {trip} out of range (H 0-179, S and V 0-255)",
+                    path, f"HSV {trip} out of range (H 0-179, S and V 0-255){hint}",
                     f"{where}.hsv_ranges[{i}][{j}]",
                 )
             triples.append((h, s, val))

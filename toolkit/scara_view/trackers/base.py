@@ -88,7 +88,9 @@ class Tracker(ABC):
     def __init__(self, markers: Sequence[str], **options):
         self.markers = tuple(markers)
         if options:
-            raise TypeError(f"{type(self).__name__} got unknown options: {', '.join(options)}")
+            from ..plugins import unknown_options_message
+
+            raise TypeError(unknown_options_message(type(self), options))
 
     @abstractmethod
     def predict(self, t: float) -> dict[str, TrackState]:
