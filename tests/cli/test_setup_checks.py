@@ -164,3 +164,16 @@ def test_simulate_refuses_sizes_the_rig_cannot_render(size, tmp_path):
     r = invoke("simulate", tmp_path / "s", "--size", size, "-n", "2")
     assert r.exit_code == 2 and "--size" in r.output
     assert not (tmp_path / "s").exists()
+
+
+# 4. the same cause for all pipelines without calibration
+def test_without_calibration_every_pipeline_says_no_calibration(demo_copy, tmp_path):
+    for f in ("camera.yaml", "plane.yaml"):
+        (demo_copy / "calibration" / f).unlink()
+    r = invoke("compare", demo_copy, "--preset", "paper-kf", "--preset", "paper-pf",
+               "--preset", "default", "--no-images", "--frames", "0:5", "--save", tmp_path / "c.rrd")
+    assert r.exit_code == 0, r.output
+    lines = [ln for ln in r.output.splitlines() if "without a measurement" in ln]
+    assert len(lines) == 3
+    for ln in lines:
+        assert "no calibration 5" in ln and "unknown" not in ln, ln

@@ -35,6 +35,7 @@ REJECTED_SIZE = "rejected-size"      # colour blobs found, all too small or too 
 REJECTED_SHAPE = "rejected-shape"    # colour blobs of the right size, none circular enough
 NOT_ANNOTATED = "not-annotated"      # annotations.csv has no row for it
 FRAME_UNREADABLE = "frame-unreadable"
+NO_CALIBRATION = "no-calibration"    # the step needs camera.yaml / plane.yaml and there is none
 
 
 @dataclass(frozen=True)

@@ -64,6 +64,7 @@ CODE_CAUSE = {
     "rejected-shape": REJECTED_SIZE_SHAPE,
     "no-colour": COLOUR_FAILED,
     "not-annotated": NOT_ANNOTATED,
+    "no-calibration": NO_CALIBRATION,
 }
 _WRAPPERS = ("coasted-out",)
 _RANK = {c: i for i, c in enumerate(CAUSES)}

@@ -50,6 +50,35 @@ def _pred_term(cands: np.ndarray, prior_uv, prior_sigma) -> np.ndarray:
     return (d / max(float(prior_sigma), 1.0)) ** 2
 
 
+def candidate_costs(obs: MarkerObservation, world: np.ndarray | None,
+                    constraint: Constraint | None, prior_uv=None, prior_sigma: float = np.inf,
+                    exclude: np.ndarray | None = None) -> tuple[np.ndarray, float | None]:
+    """The cost of each candidate of `obs` (``inf`` where infeasible), and the closest misfit.
+
+    See the module docstring for the cost. The misfit is the smallest distance
+    (mm) of a candidate not excluded from its circle, None without a world
+    plane or a constraint.
+    """
+    cands = _candidates(obs)
+    scores = np.asarray(obs.candidate_scores, dtype=np.float64)
+    if scores.size != len(cands):
+        scores = np.ones(len(cands))
+    ok = np.ones(len(cands), dtype=bool) if exclude is None else ~exclude
+    cost = -0.01 * scores  # among equals, prefer the detector's better candidate
+    if np.isfinite(prior_sigma):
+        cost = cost + _pred_term(cands, prior_uv, prior_sigma)
+    misfit = None
+    if world is not None and constraint is not None and len(cands):
+        dist = np.linalg.norm(world - constraint.centre[None, :], axis=1)
+        r = np.abs(dist - constraint.radius)
+        r[~np.isfinite(r)] = np.inf
+        if ok.any():
+            misfit = float(np.min(r[ok]))
+        ok &= r <= constraint.tol
+        cost = cost + (r / constraint.tol) ** 2
+    return np.where(ok, cost, np.inf), misfit
+
+
 def choose(obs: MarkerObservation, world: np.ndarray | None, constraint: Constraint | None,
            prior_uv=None, prior_sigma: float = np.inf,
            exclude: np.ndarray | None = None) -> MarkerObservation:
@@ -82,20 +111,8 @@ def choose(obs: MarkerObservation, world: np.ndarray | None, constraint: Constra
     scores = np.asarray(obs.candidate_scores, dtype=np.float64)
     if scores.size != len(cands):
         scores = np.ones(len(cands))
-    ok = np.ones(len(cands), dtype=bool) if exclude is None else ~exclude
-    cost = -0.01 * scores  # among equals, prefer the detector's better candidate
-    if np.isfinite(prior_sigma):
-        cost = cost + _pred_term(cands, prior_uv, prior_sigma)
-    misfit = None
-    if world is not None and constraint is not None:
-        dist = np.linalg.norm(world - constraint.centre[None, :], axis=1)
-        r = np.abs(dist - constraint.radius)
-        r[~np.isfinite(r)] = np.inf
-        if ok.any():
-            misfit = float(np.min(r[ok]))
-        ok &= r <= constraint.tol
-        cost = cost + (r / constraint.tol) ** 2
-    if not ok.any():
+    cost, misfit = candidate_costs(obs, world, constraint, prior_uv, prior_sigma, exclude)
+    if not np.isfinite(cost).any():
         n = int(len(cands) if exclude is None else (~exclude).sum())
         if n == 0:
             return obs if not obs.found else MarkerObservation.miss(
@@ -112,9 +129,37 @@ def choose(obs: MarkerObservation, world: np.ndarray | None, constraint: Constra
         miss = MarkerObservation.miss(obs.marker, f"{REJECTED_GEOMETRY}: {detail}", **extra)
         miss.candidates, miss.candidate_scores = cands, scores
         return miss
-    i = int(np.argmin(np.where(ok, cost, np.inf)))
+    i = int(np.argmin(cost))
     return replace(obs, found=True, uv=cands[i].copy(), score=float(scores[i]), reason="",
                    extra={**obs.extra, "chosen": i})
+
+
+def best_pair(first_cost: np.ndarray, first_world: np.ndarray, second: MarkerObservation,
+              second_world: np.ndarray | None, radius: float, tol: float,
+              prior_uv=None, prior_sigma: float = np.inf) -> int | None:
+    """Which feasible candidate of a first marker lets a second one fit best.
+
+    The elbow and the tip are chosen together: of the elbow candidates on
+    their circle, the one with a tip candidate ``radius`` (L2) from it wins,
+    by the sum of both costs. A leaf on the elbow's circle then loses to the
+    real elbow, whose tip is where link 2 puts it.
+
+    Returns
+    -------
+    int or None
+        Index into the first marker's candidates; None when no feasible first
+        candidate has a feasible second one (then choose the first alone).
+    """
+    if second_world is None or not len(second_world):
+        return None
+    best, best_cost = None, np.inf
+    for i in np.flatnonzero(np.isfinite(first_cost)):
+        c2, _ = candidate_costs(second, second_world, Constraint(first_world[i], radius, tol),
+                                prior_uv, prior_sigma)
+        total = first_cost[i] + c2.min()
+        if total < best_cost:
+            best, best_cost = int(i), total
+    return best
 
 
 def _candidates(obs: MarkerObservation) -> np.ndarray:

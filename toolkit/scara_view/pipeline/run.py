@@ -13,11 +13,14 @@ Per frame::
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .. import plugins
 from ..detectors.base import (
     FRAME_UNREADABLE,
+    NO_CALIBRATION,
     OUTSIDE_VIEW,
     MarkerObservation,
     SearchHint,
@@ -28,7 +31,7 @@ from ..geometry.plane import PlaneHomography
 from ..session.frames import Frame
 from ..session.manifest import Manifest
 from ..trackers.base import LOST, MEASURED, PREDICTED
-from .association import Constraint, candidates_world, choose
+from .association import REJECTED_GEOMETRY, Constraint, best_pair, candidate_costs, candidates_world, choose
 from .estimate import NONE, FrameEstimate, MarkerEstimate
 from .spec import PipelineSpec
 
@@ -229,7 +232,19 @@ class Pipeline:
             near_base = np.linalg.norm(we - B[None, :], axis=1) < max(self.tol, 0.25 * self.L1)
             excl = near_base if excl is None else (excl | near_base)
         uv, s = pr(elbow_name)
-        obs[elbow_name] = choose(o, we, Constraint(B, self.L1, self.tol), uv, s, excl)
+        c_elbow = Constraint(B, self.L1, self.tol)
+        if we is not None and len(we) > 1:
+            # Elbow and tip together: of the elbow candidates on their circle, the one whose
+            # tip is where link 2 puts it wins (a leaf on the elbow's circle has no tip).
+            cost, _ = candidate_costs(o, we, c_elbow, uv, s, excl)
+            if np.isfinite(cost).sum() > 1:
+                to = obs[tip_name]
+                tuv, ts = pr(tip_name)
+                i = best_pair(cost, we, to, candidates_world(cam, plane, to), self.L2, self.tol,
+                              tuv, ts)
+                if i is not None:
+                    excl = np.arange(len(we)) != i
+        obs[elbow_name] = choose(o, we, c_elbow, uv, s, excl)
         E = None
         if obs[elbow_name].found and cam is not None and plane is not None:
             E = plane.pixel_to_world(cam, obs[elbow_name].uv)
@@ -237,13 +252,19 @@ class Pipeline:
         o = obs[tip_name]
         wt = candidates_world(cam, plane, o)
         uv, s = pr(tip_name)
-        if E is not None:
-            c = Constraint(E, self.L2, self.tol)
-        else:
-            # Without an elbow, the tip lies within an annulus around the base.
-            c = Constraint(B, 0.5 * (self.L1 + self.L2 + abs(self.L1 - self.L2)),
+        # Without an elbow, the tip lies within an annulus around the base.
+        reach = Constraint(B, 0.5 * (self.L1 + self.L2 + abs(self.L1 - self.L2)),
                            0.5 * (self.L1 + self.L2 - abs(self.L1 - self.L2)) + self.tol)
-        obs[tip_name] = choose(o, wt, c, uv, s)
+        c = Constraint(E, self.L2, self.tol) if E is not None else reach
+        tip = choose(o, wt, c, uv, s)
+        if E is not None and not tip.found and tip.reason_code == REJECTED_GEOMETRY:
+            k = int(np.isfinite(candidate_costs(tip, wt, reach)[0]).sum())
+            if k:
+                # A tip where the arm can reach, but not L2 from this elbow: the elbow may be the
+                # one that is wrong (a leaf on its circle), so say so instead of blaming the tip.
+                tip = replace(tip, reason=f"{tip.reason}; {k} within the arm's reach: the "
+                                          f"{elbow_name} may be on something else")
+        obs[tip_name] = tip
         return obs
 
     @staticmethod
@@ -277,6 +298,9 @@ class Pipeline:
                 uv = self._base_pixel()
                 uv = np.full(2, np.nan) if uv is None else np.asarray(uv, dtype=np.float64)
                 status, reason, tr = (MEASURED if np.all(np.isfinite(uv)) else LOST), "", None
+                if status == LOST and not self._calibrated:
+                    # base=origin puts the base at the plane's origin: no plane, no base.
+                    reason = f"{NO_CALIBRATION}: base={self.spec.base} needs plane.yaml to place it"
             world = np.full(2, np.nan)
             if cam is not None and plane is not None and np.all(np.isfinite(uv)):
                 world = plane.pixel_to_world(cam, uv)
