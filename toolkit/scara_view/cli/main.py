@@ -61,6 +61,7 @@ def _add_commands():
         ("replay", "replay"),
         ("compare", "compare"),
         ("report", "report"),
+        ("sweep", "sweep"),
         ("plugins_cmd", "plugins"),
     ]:
         try:

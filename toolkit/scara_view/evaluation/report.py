@@ -316,6 +316,19 @@ def csv_header() -> list[str]:
     return [c.key for c in CSV_COLUMNS] + ["has_encoders", "gap_frames", "gap_list"]
 
 
+def csv_record(r: ReportRow) -> dict:
+    """One session and pipeline as the flat record of `format_csv` (plain values, None for NaN)."""
+    vals = [_plain(c.get(r)) for c in CSV_COLUMNS]
+    gap_list = "; ".join(f"{g.frames_text} {g.cause}" for g in r.gaps)
+    vals += [r.has_encoders, r.gap_frames, gap_list]
+    return dict(zip(csv_header(), vals, strict=True))
+
+
+def csv_cell(v) -> str:
+    """A record's value as a CSV cell: empty for None, floats in full."""
+    return "" if v is None else (repr(v) if isinstance(v, float) else str(v))
+
+
 def format_csv(rows: Sequence[ReportRow]) -> str:
     """One row per session and pipeline; empty cells for values that are undefined.
 
@@ -326,10 +339,7 @@ def format_csv(rows: Sequence[ReportRow]) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(csv_header())
     for r in rows:
-        vals = [_plain(c.get(r)) for c in CSV_COLUMNS]
-        gap_list = "; ".join(f"{g.frames_text} {g.cause}" for g in r.gaps)
-        vals += [r.has_encoders, r.gap_frames, gap_list]
-        w.writerow(["" if v is None else (repr(v) if isinstance(v, float) else v) for v in vals])
+        w.writerow([csv_cell(v) for v in csv_record(r).values()])
     return buf.getvalue()
 
 
