@@ -81,3 +81,13 @@ def test_logging_is_valid_in_strict_mode(tmp_path):
         assert len(mem.drain_as_bytes()) > 10_000  # three frames, masks and plots
     finally:
         rr.set_strict_mode(False)
+
+
+def test_frames_selects_the_annotated_frames(tmp_path):
+    s = compose.write_session(tmp_path / "desk", calibrated=False)
+    r = CliRunner().invoke(cli, ["tune", str(s), "--frames", "0:7", "--save",
+                                 str(tmp_path / "t.rrd")])
+    assert r.exit_code == 0, r.output
+    assert "2 click(s) of tip in 2 frame(s)" in r.output  # frames 0 and 6 of 0, 6, 11
+    r = CliRunner().invoke(cli, ["tune", str(s), "--frames", "20:30"])
+    assert r.exit_code == 2 and "15 frames" in r.output

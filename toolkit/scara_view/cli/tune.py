@@ -52,13 +52,15 @@ def tune(session, frames, points, write, output):
     from ..tune.log import TuneLogger, blueprint
     from ..tune.run import format_result, gather_clicks, parse_point, tune_session
     from ..tune.write import updated_text, write_updates
-    from .replay import parse_frames
+    from ..jobs import parse_frame_range
 
     s = Session(session)
     rng = None
     if frames:
-        start, stop, step = parse_frames(frames, len(s))
-        rng = range(start, stop, step)
+        sel = parse_frame_range(frames, len(s))
+        if sel.note:
+            click.secho(sel.note, fg="yellow", err=True)
+        rng = sel.indices
     clicks = gather_clicks(s, [parse_point(p, s) for p in points], rng)
     if not clicks:
         raise UserError(f"{s.root}: no clicks to learn from: add rows file,marker,u,v to "
