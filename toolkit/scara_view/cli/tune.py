@@ -49,10 +49,10 @@ def tune(session, frames, points, write, output):
       scara-view tune sessions/rig --write               update session.toml (backup kept)
       scara-view tune sessions/rig --point 0:tip:412,230 --point 7:tip:150.5,301
     """
+    from ..jobs import parse_frame_range
     from ..tune.log import TuneLogger, blueprint
     from ..tune.run import format_result, gather_clicks, parse_point, tune_session
     from ..tune.write import updated_text, write_updates
-    from ..jobs import parse_frame_range
 
     s = Session(session)
     rng = None
