@@ -201,7 +201,7 @@ class HSVParticleDetector(Detector):
         The frame is subsampled so the smallest marker still covers a few
         pixels; blobs are ordered by area, largest first.
         """
-        step = max(1, int(self.diameters[marker][0] / 4))
+        step = max(1, int(self.diameters[marker][0] / 6))  # the smallest marker: 6+ coarse px across
         mask = hsv_mask(coarse_hsv(image, step), self._spec[marker].hsv_ranges)
         contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         if not contours:

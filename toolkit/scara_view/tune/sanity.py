@@ -10,8 +10,8 @@ usually share one):
 * **still blobs**: pixels whose (cleaned) colour mask is on in every frame,
   when some marker colour's mask changes between frames (the arm moved). A blob of them at
   least a marker's size is something of the marker's colour that sits still:
-  a lamp, a tomato, the carpet. (For the base's colour, one such blob may be
-  the base marker itself, which never moves.)
+  a lamp, a tomato, the carpet. (A still blob where the calibration puts
+  the base is the base marker itself, which never moves, and is not reported.)
 
 `lines` returns one line per finding, each with the fix: ``scara-view tune``.
 """
@@ -38,10 +38,15 @@ class ColourSanity:
         With ``diameter_px`` filled when known (`detectors.sizes.resolve_markers`).
     session_root : str
         Named in the fix (``scara-view tune ROOT``).
+    base_px : (2,) array_like, optional
+        Where the base marker is in the image (from the calibration): a still
+        blob there is the base itself; without it, a still blob of the base's
+        colour is reported "unless it is the base marker".
     """
 
-    def __init__(self, markers, session_root: str = "SESSION"):
+    def __init__(self, markers, session_root: str = "SESSION", base_px=None):
         self.root = str(session_root)
+        self.base_px = None if base_px is None else np.asarray(base_px, float).reshape(2)
         groups: dict[bytes, list] = {}
         for m in markers:
             groups.setdefault(np.asarray(m.hsv_ranges).tobytes(), []).append(m)
@@ -108,10 +113,17 @@ class ColourSanity:
                         if stats[i, cv2.CC_STAT_AREA] >= least), key=lambda b: -b[0])
         out = []
         base = any(m.role == "base" for m in ms)
-        for area, (cx, cy) in blobs[:MAX_BLOBS]:
+        found = []
+        for area, (cx, cy) in blobs:
             d = 2 * np.sqrt(area / np.pi) / s
             u, v = (cx + 0.5) / s - 0.5, (cy + 0.5) / s - 0.5
-            who = " (unless it is the base marker)" if base else ""
+            if (base and self.base_px is not None
+                    and np.hypot(u - self.base_px[0], v - self.base_px[1]) < max(d, 20.0)):
+                continue  # the base marker itself: it never moves
+            found.append((d, u, v))
+        blobs = found
+        for d, u, v in blobs[:MAX_BLOBS]:
+            who = " (unless it is the base marker)" if base and self.base_px is None else ""
             out.append(f"{names}: a blob of its colour, about {d:.0f} px across, sits still at "
                        f"({u:.0f}, {v:.0f}) in all {self.n} frames while the arm moves{who}: "
                        f"if the ranges take it, {fix}")
@@ -140,4 +152,9 @@ def for_session(session) -> ColourSanity | None:
         cam = plane = None
     markers = resolve_markers(session.markers, size, cam, plane,
                               session.manifest.link_lengths_mm)
-    return ColourSanity(markers, session.root)
+    base_px = None
+    if cam is not None and plane is not None:
+        base_px = plane.world_to_pixel(cam, np.zeros((1, 2)))[0]
+        if not np.isfinite(base_px).all():
+            base_px = None
+    return ColourSanity(markers, session.root, base_px)
