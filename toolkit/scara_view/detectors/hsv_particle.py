@@ -198,8 +198,9 @@ class HSVParticleDetector(Detector):
     def coarse_seeds(self, image: np.ndarray, marker: str, max_seeds: int = 6) -> np.ndarray:
         """Centres of the marker's colour blobs on a subsampled frame (acquisition).
 
-        The frame is subsampled so the smallest marker still covers a few
-        pixels; blobs are ordered by area, largest first.
+        The frame is subsampled so that the marker's smallest expected image
+        is still about 6 coarse pixels across (coarser loses the elbow against
+        its link); blobs are ordered by area, largest first.
         """
         step = max(1, int(self.diameters[marker][0] / 6))  # the smallest marker: 6+ coarse px across
         mask = hsv_mask(coarse_hsv(image, step), self._spec[marker].hsv_ranges)
