@@ -98,9 +98,9 @@ class HSVParticleDetector(Detector):
         1920x1440, scaled with the image.
     sigma_px : (float, float), optional
         ``(sigma_min, sigma_max)`` of the resampling noise; default
-        ``(d_min / 3, d_max / 4)`` of the markers' diameters, so that even a
-        settled cloud keeps covering the whole marker rather than collapsing
-        onto part of it.
+        ``(d_min / 3, d_max / 4)`` of each marker's own diameters (its cloud
+        spreads with its own size), so that even a settled cloud keeps
+        covering the whole marker rather than collapsing onto part of it.
     iterations : int, optional
         Weigh-resample rounds per frame; default 3 (the paper: 1). More rounds
         let a fresh cloud settle on the marker within the frame.
@@ -144,10 +144,13 @@ class HSVParticleDetector(Detector):
         self.diameters = detector_diameters(self.markers, self.image_size, diameter_px,
                                             min_diameter_px, max_diameter_px)
         self.diameter_px = union(self.diameters.values())
-        if sigma_px is None:
-            sigma_px = (self.diameter_px[0] / 3, self.diameter_px[1] / 4)
-        self.sigma_px = (float(sigma_px[0]), float(sigma_px[1]))
-        if not 0 < self.sigma_px[0] <= self.sigma_px[1] or self.spread <= 0:
+        if sigma_px is None:  # each marker's cloud spreads with its own size
+            self.sigmas = {n: (d[0] / 3, max(d[0] / 3, d[1] / 4)) for n, d in self.diameters.items()}
+        else:
+            self.sigmas = dict.fromkeys(self.diameters, (float(sigma_px[0]), float(sigma_px[1])))
+        self.sigma_px = (min(v[0] for v in self.sigmas.values()),
+                         max(v[1] for v in self.sigmas.values()))
+        if (not all(0 < a <= b for a, b in self.sigmas.values())) or self.spread <= 0:
             raise ValueError(f"need spread > 0 and 0 < sigma_min <= sigma_max, got "
                              f"spread={self.spread}, sigma_px={sigma_px}")
         self.iterations = int(iterations)
@@ -188,9 +191,9 @@ class HSVParticleDetector(Detector):
             out[ok] = self._model[marker].weight(to_hsv(bgr))
         return out
 
-    def _resample(self, particles, weights, good) -> np.ndarray:
+    def _resample(self, particles, weights, good, marker) -> np.ndarray:
         n_good = int(good.sum())
-        smin, smax = self.sigma_px
+        smin, smax = self.sigmas[marker]
         sigma = smin + (smax - smin) * (1.0 - n_good / len(particles))
         idx = systematic_resample(np.where(good, weights, 0.0), self.rng)
         return particles[idx] + self.rng.normal(0.0, sigma, particles.shape)
@@ -270,7 +273,7 @@ class HSVParticleDetector(Detector):
             good = w >= NEGLIGIBLE
             if not good.any() or it == self.iterations - 1:
                 break
-            p = self._resample(p, w, good)
+            p = self._resample(p, w, good, name)
         extra = {"particles": p.copy(), "weights": w.copy(), "n_good": int(good.sum())}
 
         if not good.any():
@@ -306,7 +309,7 @@ class HSVParticleDetector(Detector):
             extra["refined"] = True
         cloud.estimate = cands[0].copy()
         cloud.lost_frames = 0
-        cloud.particles = self._resample(p, w, good)
+        cloud.particles = self._resample(p, w, good, name)
         extra["candidate_radii"] = radii
         return MarkerObservation(
             marker=name, found=True, uv=cands[0].copy(), score=float(scores[0]),
