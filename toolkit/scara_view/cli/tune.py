@@ -70,7 +70,7 @@ def tune(session, frames, points, write, output):
     n_frames = len({c.frame for c in clicks})
     click.echo(f"{len(clicks)} click(s) of {', '.join(names)} in {n_frames} frame(s)", err=True)
     with open_recording(output, recording_name=f"{s.name} (tune)",
-                        default_path=default_rrd(s.name, "tune"), blueprint=blueprint(names),
+                        default_path=default_rrd(s.root, "tune"), blueprint=blueprint(names),
                         echo=lambda m: click.echo(m, err=True)) as rec:
         logger = TuneLogger(rec)
         with click.progressbar(length=2 * n_frames, label=f"tune {s.name}",
