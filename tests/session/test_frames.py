@@ -89,6 +89,19 @@ def test_start_stop_step_and_single_frame(make_session):
         list(s.frames(step=0))
 
 
+@pytest.mark.parametrize("video", [False, True], ids=["folder", "video"])
+def test_the_last_frame_is_never_dropped(make_session, video):
+    """A stop at or past the end (``--frames 0:10``, ``--frames 7:99``) still yields the last frame."""
+    s = Session(make_session(n=10, video=video))
+    assert [f.index for f in s.frames()] == list(range(10))
+    assert [f.index for f in s.frames(0, 10)] == list(range(10))
+    assert [f.index for f in s.frames(7, 99)] == [7, 8, 9]
+    assert [f.index for f in s.frames(1, 10, 4)] == [1, 5, 9]
+    last = list(s.frames(9, 10))
+    assert [f.file for f in last] == [s.files[9]] and last[0].ok
+    assert abs(int(last[0].image[..., 0].mean().round()) - frame_value(9)) <= 3  # MJPG is lossy
+
+
 def test_frames_are_lazy(make_session, monkeypatch):
     """Opening a session and listing its frames decodes nothing."""
     calls = []
