@@ -34,8 +34,20 @@ class SyntheticRig:
         d = np.linalg.norm(np.append(X, 0.0) - self.rig.camera_centre)
         return float(self.camera.K[0, 0] * 12.5 / d)
 
-    def frame(self, index, j1, j2, t=None, blobs=(), seed=0, hide=()) -> Frame:
+    def plane_off_base(self, offset_mm) -> PlaneHomography:
+        """A plane calibration whose world origin is not the base: the base maps to `offset_mm`.
+
+        As a board laid a little off the arm's axis gives: ``world = contract world + offset``.
+        """
+        dx, dy = offset_mm
+        return PlaneHomography(self.plane.world_to_normalized
+                               @ np.array([[1.0, 0.0, -dx], [0.0, 1.0, -dy], [0.0, 0.0, 1.0]]))
+
+    def frame(self, index, j1, j2, t=None, blobs=(), seed=0, hide=(), shift=None) -> Frame:
+        """A frame at joint angles `j1`, `j2`; `shift` moves drawn markers (``{"base": (du, dv)}``)."""
         uv = self.true_pixels(j1, j2)
+        for k, role in enumerate(("base", "elbow", "tip")):
+            uv[k] += np.asarray((shift or {}).get(role, (0.0, 0.0)), dtype=np.float64)
         X = self.rig.marker_positions(j1, j2)[:, :2]
         spheres = [Sphere(tuple(uv[i]), self.radius_px(X[i]), c)
                    for i, c in enumerate((GREEN_BGR, GREEN_BGR, RED_BGR))
@@ -43,8 +55,6 @@ class SyntheticRig:
                    and ("base", "elbow", "tip")[i] not in hide]
         img = render_frame(self.size, spheres, blobs, seed=seed)
         return Frame(index, f"f{index}.png", float(index if t is None else t), img)
-
-
 
 
 def write_manifest(folder):

@@ -71,15 +71,25 @@ def test_out_of_view_frames_are_never_measured(synth):
     for i, a in enumerate(angles):
         est = p.step(synth.frame(i, a, 0.0))
         statuses.append(est.status)
-        visible = synth.camera.in_view(synth.true_pixels(a, 0.0), margin=2).all()
-        if not visible:
+        visible = synth.camera.in_view(synth.true_pixels(a, 0.0), margin=2)
+        for name, seen in zip(("base", "elbow", "tip"), visible, strict=True):
+            me = est.markers[name]
+            # a marker out of view is never measured and says why; one in view needs no excuse
+            assert (me.status == "measured") == (me.reason == ""), (i, name, me.status, me.reason)
+            if not seen:
+                assert me.status != "measured" and me.reason, (i, name)
+        if not visible.all():
             assert est.status != "measured", i
-            assert np.isnan(est.joint1) or est.status == "predicted"
+        # a coasting tracker's guess is exported as such; without one the angles are empty
+        assert np.isnan(est.joint1) == (est.status == "none"), (i, est.status)
         if est.status == "measured":
-            assert abs(np.degrees(est.joint1 - a)) < 0.5
+            assert abs(np.degrees(est.joint1 - a)) < 0.05
     assert statuses[0] == "measured" and statuses[-1] == "measured"  # re-acquired
-    reasons = [m.reason for m in p.step(synth.frame(10, np.radians(90), 0.0)).markers.values()]
-    assert any(r for r in reasons)
+    assert "predicted" in statuses  # the tracker coasted through the first frames out of view
+    est = p.step(synth.frame(10, np.radians(90), 0.0))
+    assert est.markers["base"].status == "measured" and est.markers["base"].reason == ""
+    for name in ("elbow", "tip"):
+        assert est.markers[name].status != "measured" and est.markers[name].reason, name
 
 
 def test_an_unreadable_frame_is_reported_not_measured(synth):
@@ -150,3 +160,123 @@ def test_a_hidden_elbow_is_not_confused_with_the_base(synth):
     elbow = est.markers["elbow"]
     assert elbow.status != "measured"
     assert "tol_mm" not in elbow.reason  # not a calibration problem
+
+
+# --- a base off the calibration's origin -------------------------------------------------
+# A plane target laid a little off the arm's axis gives a plane.yaml whose origin is not the
+# base. The contract's world frame has its origin at the base marker: the pipeline takes the
+# base where it sees it, so the angles and the tip (relative to the base) do not move.
+OFF_MM = np.array([25.0, -18.0])  # where the base lies in the calibration's world, mm
+# The base is drawn this many pixels off its true place in frames 0-4 (detection noise);
+# the five offsets sum to zero, so their mean is the true base. Frame 5: no offset.
+BASE_NOISE_PX = [(4, 0), (-4, 3), (0, -3), (3, 3), (-3, -3), (0, 0)]
+OFF_J1 = np.radians([-20, -5, 10, 25, 35, 15])
+OFF_J2 = np.radians([30, 10, -10, -25, 5, 20])
+
+
+@pytest.fixture(scope="module")
+def off_base(synth):
+    """Frames with a noisy base, a plane whose origin is off the base, the true base pixels."""
+    frames = [synth.frame(i, a, b, seed=i, shift={"base": BASE_NOISE_PX[i]})
+              for i, (a, b) in enumerate(zip(OFF_J1, OFF_J2, strict=True))]
+    return frames, synth.plane_off_base(OFF_MM)
+
+
+def _true_tip(j1, j2):
+    from scara_view.geometry.kinematics import forward_kinematics
+
+    return forward_kinematics(j1, j2, (350.0, 260.0))[1]
+
+
+def test_a_fixed_base_off_the_origin_is_its_running_mean(synth, off_base):
+    frames, plane = off_base
+    p = Pipeline(parse_pipeline("default"), synth.manifest, synth.size, camera=synth.camera,
+                 plane=plane)
+    seen = []  # where each noisy base detection lies in the calibration's world
+    for i, f in enumerate(frames):
+        est = p.step(f)
+        # measured from the first frame on, though the base is 31 mm from the origin
+        assert est.status == "measured", (i, {k: v.reason for k, v in est.markers.items()})
+        a, b = OFF_J1[i], OFF_J2[i]
+        drawn = synth.true_pixels(a, b)[0] + BASE_NOISE_PX[i]
+        if i < len(BASE_NOISE_PX) - 1:
+            seen.append(plane.pixel_to_world(synth.camera, drawn))
+        base = est.markers["base"]
+        # the base is the mean of its detections so far (it stops looking after five)
+        np.testing.assert_allclose(base.world, np.mean(seen, axis=0), atol=0.15)
+        tip = est.markers["tip"].world
+        np.testing.assert_allclose(est.tip_world, tip - base.world, atol=1e-9)
+        if i >= 4:
+            # locked on the mean of five noisy detections: the true base, to a tenth of a mm
+            np.testing.assert_allclose(base.world, OFF_MM, atol=0.15)
+            np.testing.assert_allclose(base.uv, synth.true_pixels(a, b)[0], atol=0.2)
+            assert np.degrees(np.abs([est.joint1 - a, est.joint2 - b])).max() < 0.1
+            # the tip relative to the base, not to the calibration's origin
+            assert np.linalg.norm(est.tip_world - _true_tip(a, b)) < 0.3
+        else:
+            # one to four detections: their mean is within the noise (4 px ~ 2.7 mm)
+            assert np.linalg.norm(est.tip_world - _true_tip(a, b)) < 3.0
+
+
+def test_a_detected_base_off_the_origin_is_taken_where_it_is_seen(synth, off_base):
+    frames, plane = off_base
+    p = Pipeline(parse_pipeline("contour+kalman(base=detected)"), synth.manifest, synth.size,
+                 camera=synth.camera, plane=plane)
+    for i, f in enumerate(frames):
+        est = p.step(f)
+        assert est.status == "measured", i
+        a, b = OFF_J1[i], OFF_J2[i]
+        drawn = synth.true_pixels(a, b)[0] + BASE_NOISE_PX[i]
+        base, tip = est.markers["base"], est.markers["tip"]
+        np.testing.assert_allclose(base.world, plane.pixel_to_world(synth.camera, drawn), atol=0.2)
+        np.testing.assert_allclose(tip.world - OFF_MM, _true_tip(a, b), atol=0.3)
+        np.testing.assert_allclose(est.tip_world, tip.world - base.world, atol=1e-9)
+
+
+# --- the geometric gate ------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def gate_rig(synth):
+    """A pose, its first frame, and where a tomato sits `k` tolerances beyond the tip."""
+    from scara_view.geometry.kinematics import forward_kinematics
+
+    a, b = 0.3, 0.2
+    elbow, tip = forward_kinematics(a, b, (350.0, 260.0))
+    out = (tip - elbow) / np.linalg.norm(tip - elbow)
+
+    def tomato(k, tol):
+        X = elbow + out * (260.0 + k * tol)
+        uv = synth.plane.world_to_pixel(synth.camera, X[None])[0]
+        r = synth.radius_px(X)  # as big and as round as the tip marker
+        return Blob(tuple(uv), (r, r), RED_BGR), uv
+
+    return a, b, synth.frame(0, a, b), tomato
+
+
+def _tip_beside_a_tomato(synth, gate_rig, k):
+    # The tip is hidden; a tomato lies on link 2's line, k tolerances off the circle of
+    # radius L2 around the elbow.
+    a, b, first, tomato = gate_rig
+    p = _pipeline(synth)
+    assert p.step(first).status == "measured"
+    blob, uv = tomato(k, p.tol)
+    est = p.step(synth.frame(1, a, b, hide=("tip",), blobs=[blob]))
+    return est, uv, p.tol
+
+
+def test_a_tomato_just_inside_the_gate_is_taken(synth, gate_rig):
+    # nothing tells it from the tip: the gate is what decides
+    est, uv, _ = _tip_beside_a_tomato(synth, gate_rig, 0.85)
+    tip = est.markers["tip"]
+    assert tip.status == "measured" and np.linalg.norm(tip.uv - uv) < 0.5
+
+
+def test_a_tomato_just_outside_the_gate_is_turned_away(synth, gate_rig):
+    import re
+
+    est, _, tol = _tip_beside_a_tomato(synth, gate_rig, 1.15)
+    tip = est.markers["tip"]
+    assert tip.status != "measured" and est.status != "measured"
+    assert tip.observation.reason_code == "rejected-geometry"
+    off, allowed = map(float, re.search(r"off by (\d+) mm, allowed (\d+) mm", tip.reason).groups())
+    assert allowed == round(tol) and abs(off - 1.15 * tol) <= 1.0, tip.reason

@@ -218,7 +218,10 @@ class Pipeline:
             obs[base_name] = choose(o, wb, Constraint(B, 0.0, tol_b), uv, s)
             if obs[base_name].found:
                 taken[base_name] = obs[base_name].uv
-                if self.spec.base == "detected" and wb is not None:
+                # The elbow's circle is centred on this detection when the base is tracked,
+                # and on the first one ever (base=fixed has no mean yet: the calibration's
+                # origin may be tens of mm off the base).
+                if wb is not None and (self.spec.base == "detected" or self._base_n == 0):
                     B = plane.pixel_to_world(cam, obs[base_name].uv)
         # Elbow: on the circle of radius L1 around the base; not the base's blob.
         o = obs[elbow_name]
