@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from scara_view.detectors.base import MarkerObservation
 from scara_view.pipeline.association import Constraint, choose
@@ -48,3 +49,16 @@ def test_without_calibration_the_prediction_decides():
     obs = _obs([[100, 100], [300, 300]])
     out = choose(obs, None, None, prior_uv=[310, 300], prior_sigma=30)
     np.testing.assert_array_equal(out.uv, [300, 300])
+
+
+@pytest.mark.parametrize("side", [+1, -1], ids=["beyond", "short of"])
+@pytest.mark.parametrize("k, feasible", [(0.95, True), (1.05, False)])
+def test_the_gate_is_tol_wide_on_either_side_of_the_circle(side, k, feasible):
+    tol, L2 = 20.0, 260.0
+    elbow = np.array([0.0, 350.0])
+    d = np.array([np.sin(0.4), np.cos(0.4)])
+    world = (elbow + (L2 + side * k * tol) * d)[None, :]
+    out = choose(_obs([[7, 7]]), world, Constraint(elbow, L2, tol))
+    assert out.found is feasible
+    assert (out.reason_code == "rejected-geometry") is not feasible
+
