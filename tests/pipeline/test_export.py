@@ -1,9 +1,43 @@
+"""The estimates CSV (contract: "Exported estimates"): columns, values, atomic writes.
+
+``x_tip_mm``, ``y_tip_mm`` are the tip in the contract's world frame, whose origin is the
+base marker's centre: relative to the base as the pipeline measures it, whatever the
+origin of the plane calibration.
+"""
+
 import csv
 
 import numpy as np
+import pytest
 
+from scara_view.geometry.kinematics import forward_kinematics, joint_angles
 from scara_view.pipeline import Pipeline, parse_pipeline
 from scara_view.pipeline.export import EstimateWriter, export_columns
+
+MARKERS = ("base", "elbow", "tip")
+
+
+def _export(synth, path, frames, plane=None, text="default"):
+    p = Pipeline(parse_pipeline(text), synth.manifest, synth.size, camera=synth.camera,
+                 plane=plane or synth.plane)
+    with EstimateWriter(path, synth.manifest.marker_names) as w:
+        for f in frames:
+            w.write(p.step(f))
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _from_pixels(row, synth, plane):
+    """Angles and tip recomputed from the row's own pixel columns."""
+    W = {m: plane.pixel_to_world(synth.camera, np.array([float(row[f"u_{m}"]),
+                                                          float(row[f"v_{m}"])]))
+         for m in MARKERS}
+    j1, j2 = joint_angles(W["base"], W["elbow"], W["tip"])
+    return float(j1), float(j2), W["tip"] - W["base"]
+
+
+def _tip(row):
+    return np.array([float(row["x_tip_mm"]), float(row["y_tip_mm"])])
 
 
 def test_export_follows_the_contract(synth, tmp_path):
@@ -12,32 +46,86 @@ def test_export_follows_the_contract(synth, tmp_path):
     assert cols[:9] == ["frame", "file", "t", "pipeline", "status", "joint1", "joint2",
                         "x_tip_mm", "y_tip_mm"]
     assert cols[9:15] == ["u_base", "v_base", "u_elbow", "v_elbow", "u_tip", "v_tip"]
+    assert cols[15:] == ["status_base", "reason_base", "status_elbow", "reason_elbow",
+                         "status_tip", "reason_tip"]
 
-    p = Pipeline(parse_pipeline("default"), synth.manifest, synth.size, camera=synth.camera,
-                 plane=synth.plane)
-    out = tmp_path / "est.csv"
-    angles = np.radians([10, 90, 10])  # the middle frame is out of view
-    with EstimateWriter(out, names) as w:
-        for i, a in enumerate(angles):
-            w.write(p.step(synth.frame(i, a, 0.2)))
-    rows = list(csv.DictReader(out.open()))
+    j1 = np.radians([10, 90, 10])  # the middle frame is out of view
+    j2 = 0.2
+    rows = _export(synth, tmp_path / "est.csv", [synth.frame(i, a, j2) for i, a in enumerate(j1)])
     assert [int(r["frame"]) for r in rows] == [0, 1, 2]
-    assert rows[0]["status"] == "measured"
-    assert abs(float(rows[0]["joint1"]) - angles[0]) < np.radians(0.5)
-    assert rows[1]["status"] in ("predicted", "none")
-    if rows[1]["status"] == "none":
-        assert rows[1]["joint1"] == "" and rows[1]["x_tip_mm"] == ""
-    assert rows[1]["status_tip"] != "measured" and rows[1]["reason_tip"]
-    # tip position relative to the base, mm
-    tip = np.array([float(rows[0]["x_tip_mm"]), float(rows[0]["y_tip_mm"])])
-    assert abs(np.linalg.norm(tip) - np.hypot(350 + 260 * np.cos(0.2), 260 * np.sin(0.2))) < 5
+    assert [r["file"] for r in rows] == ["f0.png", "f1.png", "f2.png"]
+    assert [float(r["t"]) for r in rows] == [0.0, 1.0, 2.0]
+    assert {r["pipeline"] for r in rows} == {"contour+kalman"}
+    assert [r["status"] for r in rows] == ["measured", "predicted", "measured"]
+    for r in (rows[0], rows[2]):
+        assert abs(float(r["joint1"]) - j1[0]) < np.radians(0.05)
+        assert abs(float(r["joint2"]) - j2) < np.radians(0.1)
+        # the tip relative to the base, mm (the base is at the origin of this calibration)
+        assert np.linalg.norm(_tip(r) - forward_kinematics(j1[0], j2, (350, 260))[1]) < 0.3
+        assert all(r[f"status_{m}"] == "measured" and r[f"reason_{m}"] == "" for m in MARKERS)
+    # Out of view, the tracker coasts: its guess is exported as 'predicted', with the reasons.
+    # Having seen the arm once it has no velocity, so the guess is frame 0's.
+    pred = rows[1]
+    assert pred["status_base"] == "measured"
+    for m in ("elbow", "tip"):
+        assert pred[f"status_{m}"] == "predicted" and pred[f"reason_{m}"], m
+    assert float(pred["joint1"]) == pytest.approx(float(rows[0]["joint1"]), abs=1e-9)
+    np.testing.assert_allclose(_tip(pred), _tip(rows[0]), atol=1e-6)
+    # every row's angles and tip are those of its own pixel columns
+    for r in rows:
+        a, b, tip = _from_pixels(r, synth, synth.plane)
+        assert float(r["joint1"]) == pytest.approx(a, abs=1e-6)
+        assert float(r["joint2"]) == pytest.approx(b, abs=1e-6)
+        np.testing.assert_allclose(_tip(r), tip, atol=1e-3)
+
+
+def test_the_tip_is_relative_to_the_base_when_the_calibration_origin_is_not(synth, tmp_path):
+    # plane.yaml's origin 31 mm off the base: the export stays in the contract's frame.
+    off = np.array([25.0, -18.0])
+    plane = synth.plane_off_base(off)
+    angles = [(0.3, -0.4), (0.1, 0.5)]
+    rows = _export(synth, tmp_path / "est.csv",
+                   [synth.frame(i, a, b, seed=i) for i, (a, b) in enumerate(angles)], plane)
+    for r, (a, b) in zip(rows, angles, strict=True):
+        assert r["status"] == "measured"
+        # 0.01 and 0.31 mm with the plane at the base as well: the offset changes nothing
+        assert np.linalg.norm(_tip(r) - forward_kinematics(a, b, (350, 260))[1]) < 0.6
+        base_uv = np.array([float(r["u_base"]), float(r["v_base"])])
+        np.testing.assert_allclose(base_uv, synth.true_pixels(a, b)[0], atol=0.2)
+        np.testing.assert_allclose(plane.pixel_to_world(synth.camera, base_uv), off, atol=0.15)
+        assert abs(float(r["joint1"]) - a) < np.radians(0.05)
+
+
+def test_unknown_values_are_empty(synth, tmp_path):
+    # A base never seen: no angles, no tip (nothing made up), the pixels that are known
+    rows = _export(synth, tmp_path / "est.csv", [synth.frame(0, 0.2, 0.1, hide=("base",))])
+    (r,) = rows
+    assert r["status"] == "none"
+    assert r["joint1"] == r["joint2"] == r["x_tip_mm"] == r["y_tip_mm"] == ""
+    assert r["u_base"] == r["v_base"] == "" and r["status_base"] == "lost" and r["reason_base"]
+    assert r["u_tip"] != "" and r["status_tip"] == "measured"
 
 
 def test_a_failed_export_leaves_no_file(tmp_path, synth):
     out = tmp_path / "est.csv"
-    try:
-        with EstimateWriter(out, synth.manifest.marker_names):
-            raise RuntimeError("interrupted")
-    except RuntimeError:
-        pass
+    with pytest.raises(RuntimeError), EstimateWriter(out, synth.manifest.marker_names):
+        raise RuntimeError("interrupted")
     assert not out.exists() and not list(tmp_path.iterdir())
+
+
+def test_an_existing_export_survives_an_interrupted_one(tmp_path, synth):
+    out = tmp_path / "est.csv"
+    out.write_text("the previous export\n")
+    p = Pipeline(parse_pipeline("default"), synth.manifest, synth.size, camera=synth.camera,
+                 plane=synth.plane)
+    frame = synth.frame(0, 0.2, 0.1)
+    with pytest.raises(KeyboardInterrupt), EstimateWriter(out, synth.manifest.marker_names) as w:
+        w.write(p.step(frame))
+        assert out.read_text() == "the previous export\n"  # not written over while writing
+        raise KeyboardInterrupt
+    assert out.read_text() == "the previous export\n"
+    assert [x.name for x in tmp_path.iterdir()] == ["est.csv"]
+    # a complete one replaces it
+    (row,) = _export(synth, out, [frame])
+    assert row["frame"] == "0" and row["status"] == "measured"
+    assert [x.name for x in tmp_path.iterdir()] == ["est.csv"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
@@ -37,6 +38,32 @@ def test_write_read_round_trip(tmp_path, model, D):
     back = read_plane(tmp_path / "plane.yaml")
     np.testing.assert_array_equal(back.world_to_normalized, H)
     assert back.rms_mm == 0.5
+
+
+class _CtrlC:
+    """`extra` fields whose writing is interrupted after the first one (Ctrl-C)."""
+
+    def items(self):
+        yield "views_used", 12
+        raise KeyboardInterrupt
+
+
+@pytest.mark.parametrize("extra, error", [
+    ({"views_used": 12, "broken": object()}, cv2.error),  # OpenCV cannot write the field
+    (_CtrlC(), KeyboardInterrupt),
+], ids=["failed", "interrupted"])
+def test_an_existing_calibration_survives_a_write_that_stops_halfway(tmp_path, extra, error):
+    (tmp_path / "camera.yaml").write_text(CONTRACT_CAMERA_YAML)
+    (tmp_path / "plane.yaml").write_text(CONTRACT_PLANE_YAML)
+    cam = CameraModel("pinhole", np.diag([900.0, 900.0, 1.0]), np.zeros(5), (640, 480), 0.3)
+    with pytest.raises(error):
+        write_camera(tmp_path / "camera.yaml", cam, extra=extra)
+    with pytest.raises(error):
+        write_plane(tmp_path / "plane.yaml", PlaneHomography(np.diag([1e-3, -1e-3, 1.0])),
+                    extra=extra)
+    assert (tmp_path / "camera.yaml").read_text() == CONTRACT_CAMERA_YAML
+    assert (tmp_path / "plane.yaml").read_text() == CONTRACT_PLANE_YAML
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["camera.yaml", "plane.yaml"]
 
 
 def test_unknown_rms_not_written(tmp_path):

@@ -56,6 +56,9 @@ class FrameEstimate:
     ``status`` is ``measured`` when every marker the angles need was measured
     in this frame's image, ``predicted`` when some came from a coasting
     tracker, ``none`` when the angles cannot be estimated (then they are NaN).
+    ``tip_world`` is the tip minus the base in mm: the contract's world frame,
+    whose origin is the base as the pipeline measures it (the export's
+    ``x_tip_mm``, ``y_tip_mm``).
     """
 
     index: int
