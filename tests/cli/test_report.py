@@ -83,7 +83,9 @@ def test_csv_and_json_files_parse_back(exp_i, tmp_path):
     assert r.exit_code == 0, r.output
     (row,) = list(csv.DictReader(io.StringIO((tmp_path / "r.csv").read_text())))
     assert row["pipeline"] == "contour+kalman" and 0 < float(row["coverage"]) < 1
-    assert abs(float(row["joint1_mean_deg"])) < 5 and float(row["tip_mean_mm"]) < 50
+    # the code gets -0.10 deg (MAE 0.27) and 1.8 mm on these 9 measured frames of 480x360
+    assert abs(float(row["joint1_mean_deg"])) < 0.3 and float(row["joint1_mae_deg"]) < 0.5
+    assert float(row["tip_mean_mm"]) < 3.0 and int(row["tip_n"]) == int(row["measured"]) == 9
     r = run(exp_i, "--preset", "default", "--format", "json", "-o", tmp_path / "r.txt")
     assert r.exit_code == 0, r.output
     d = json.loads((tmp_path / "r.txt").read_text())

@@ -46,18 +46,19 @@ def test_encoders_cover_the_frames_and_match_the_truth(sim_session):
 def test_annotations_follow_visible_markers(sim_session):
     s = Session(sim_session)
     truth = read_truth(sim_session)
-    n_rows = 0
+    off = []
     for row in truth:
         ann = s.annotations.get(row["file"], {})
         for name in ("base", "elbow", "tip"):
             if row[f"visible_{name}"] == "1":
-                uv = ann[name]
                 true = np.array([float(row[f"u_{name}"]), float(row[f"v_{name}"])])
-                assert np.linalg.norm(uv - true) < 12
-                n_rows += 1
+                off.append(np.linalg.norm(ann[name] - true))
             else:
                 assert name not in ann
-    assert n_rows >= 20
+    assert len(off) >= 20
+    # Clicks at 480x360: 0.6 px per axis (2 px for one in 16); seed 3 gives a median of
+    # 0.8 px and at most 1.7 px. Human noise, not the truth copied.
+    assert 0.4 < np.median(off) < 1.3 and max(off) < 3.0
     # Experiment i sweeps to +-90 degrees: some frames lose the tip.
     assert any(r["visible_tip"] == "0" for r in truth)
 
