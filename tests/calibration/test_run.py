@@ -132,6 +132,23 @@ def test_wrong_dictionary_is_named(sessions, tmp_path):
     assert "none of 10 photos" in res.output and "'dictionary'" in res.output
 
 
+def test_wrong_squares_are_named(sessions, tmp_path):
+    # 7x5 boards in the photos, 5x3 in the manifest: corners are found from ids 0-6, but they
+    # never form the manifest's board, so nothing is calibrated on them.
+    root = shutil.copytree(sessions["fish"], tmp_path / "s")
+    toml = root / "session.toml"
+    text = toml.read_text()
+    assert text.count("squares = [7, 5]") == 1
+    toml.write_text(text.replace("squares = [7, 5]", "squares = [5, 3]"))
+    (root / "calibration/plane.png").unlink()
+    before = (root / "calibration/camera.yaml").read_bytes()
+    res = CliRunner().invoke(cli, ["calibrate", str(root), "--force", "--no-log"])
+    assert res.exit_code == 2
+    assert "do not form a 5x3 board" in res.output and "'squares'" in res.output
+    assert "[calibration.intrinsics]" in res.output
+    assert (root / "calibration/camera.yaml").read_bytes() == before
+
+
 def test_mixed_sizes_and_no_photos(sessions, tmp_path):
     import cv2
 
@@ -147,16 +164,53 @@ def test_mixed_sizes_and_no_photos(sessions, tmp_path):
         calibrate_session(root)
 
 
-def test_rerun_log(sessions):
+def _logged(reader, entity, column):
+    (chunk,) = reader.stream().filter(content=entity).to_chunks()
+    return chunk.to_record_batch().column(column).to_pylist()[0]
+
+
+def test_rerun_log(sessions, tmp_path):
+    import cv2
+    from rerun.chunk import RrdReader
+
+    from scara_view.calibration.log import RESIDUAL_SCALE
+
     rr.set_strict_mode(True)
     run = calibrate_session(sessions["fish"], force=True, write=False)
     rec = rr.RecordingStream("test-calibrate")
-    mem = rr.memory_recording(recording=rec)
+    rec.save(tmp_path / "c.rrd", default_blueprint=blueprint(run))
     log_calibration(rec, run)
-    bp = blueprint(run)
-    assert bp is not None
-    assert len(mem.drain_as_bytes()) > 100_000
-    from rerun.chunk import RrdReader
+    rec.flush()
+    rec.disconnect()
+    reader = RrdReader(tmp_path / "c.rrd")
+    assert reader.blueprints()
+    cam = run.camera
+    fits = {f.name: f for f in run.intrinsics.views}
+    assert len(fits) == len(run.photos) == 10
+    for photo in run.photos:
+        base = f"/calibration/intrinsics/{photo.stem}/raw"
+        assert bytes(_logged(reader, f"{base}/image", "EncodedImage:blob")[0]) == photo.read_bytes()
+        fit = fits[photo.name]
+        # corners where they were found (Rerun's pixel centres are at +0.5)
+        corners = np.array(_logged(reader, f"{base}/corners", "Points2D:positions"))
+        np.testing.assert_allclose(corners - 0.5, fit.view.image_points, atol=1e-3)
+        # arrows from where the fitted camera puts the corners, recomputed here with OpenCV
+        proj, _ = cv2.fisheye.projectPoints(fit.view.object_points.reshape(-1, 1, 3), fit.rvec,
+                                            fit.tvec, cam.K, cam.D)
+        origins = np.array(_logged(reader, f"{base}/residuals", "Arrows2D:origins"))
+        vectors = np.array(_logged(reader, f"{base}/residuals", "Arrows2D:vectors"))
+        np.testing.assert_allclose(origins - 0.5, proj.reshape(-1, 2), atol=1e-3)
+        np.testing.assert_allclose(origins + vectors / RESIDUAL_SCALE, corners, atol=1e-3)
+    rms = np.array(_logged(reader, "/calibration/intrinsics/rms", "BarChart:values")[0]["buffer"])
+    np.testing.assert_allclose(rms, [fits[p.name].rms_px for p in run.photos], rtol=1e-6)
+    plane_corners = np.array(_logged(reader, "/calibration/plane/raw/corners", "Points2D:positions"))
+    np.testing.assert_allclose(plane_corners - 0.5, run.plane.image_points, atol=1e-3)
+    # the world axes start at the origin and point along +x and +y
+    axes = _logged(reader, "/calibration/plane/raw/axes", "LineStrips2D:strips")
+    ends = [np.array(a) - 0.5 for a in axes]
+    for strip, d in zip(ends, ([100.0, 0.0], [0.0, 100.0]), strict=True):
+        world = run.plane.plane.pixel_to_world(cam, strip[[0, -1]])
+        np.testing.assert_allclose(world, [[0.0, 0.0], d], atol=0.05)
 
     paths = set(RrdReader(str(sessions["fish_rrd"])).store().schema().entity_paths())
     photo = run.photos[0].stem

@@ -1,5 +1,7 @@
 """Target detection on photos rendered through a known lens (see _calib_synth)."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -72,11 +74,16 @@ def test_unusable_photos_say_why():
     det = detect_target(img, other_dict)
     assert not det.ok
     assert "'dictionary'" in likely_cause([det], other_dict)
+    # A 5x3 board in the manifest, a 7x5 one in the photo: its ids 0-6 give corners, but only
+    # without OpenCV's layout check; the flag is what lets calibrate name 'squares'
+    # (tests/calibration/test_run.py).
+    assert detect_target(img, CHARUCO).layout_checked
     too_small = TargetSpec("charuco", (5, 3), 40.0, 30.0, "DICT_5X5_100")
     det = detect_target(img, too_small)
-    cause = likely_cause([det], too_small)
-    if not det.ok:  # ids beyond the 7 markers of a 5x3 board are seen
-        assert "'squares'" in cause
+    assert not det.layout_checked and det.marker_ids.max() >= 7
+    # with no corners at all, the ids beyond a 5x3 board's 0-6 name the field
+    cause = likely_cause([replace(det, reason="target not found")], too_small)
+    assert "ids up to 16" in cause and "'squares'" in cause
     wrong_chess = TargetSpec("chessboard", (9, 6), 40.0)
     imgc = render(CHESS, cam, *_front(CHESS, cam))
     det = detect_target(imgc, wrong_chess)

@@ -84,4 +84,18 @@ def test_options_are_checked(markers):
         BlobDetector(markers, SIZE, method="mser")
     with pytest.raises(ValueError, match="scale"):
         BlobDetector(markers, SIZE, scale=2.0)
-    assert BlobDetector(markers, (1920, 1440)).scale == pytest.approx(0.25)
+
+
+def test_default_scale_searches_one_reduced_size_at_every_resolution(markers):
+    # blob_log's cost grows with the pixels it sees: by default every frame size is reduced
+    # to the same working size, and a small frame is never enlarged.
+    sizes = [(960, 720), (1920, 1440), (3840, 2880)]
+    reduced = set()
+    for w, h in sizes:
+        scale = BlobDetector(markers, (w, h)).scale
+        reduced.add((round(scale * w), round(scale * h)))
+    assert len(reduced) == 1
+    ((w, h),) = reduced
+    assert w < 960 and w / h == pytest.approx(4 / 3)
+    assert BlobDetector(markers, (w // 2, h // 2)).scale == 1.0
+    assert BlobDetector(markers, (1920, 1440), scale=0.5).scale == 0.5

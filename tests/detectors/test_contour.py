@@ -233,4 +233,18 @@ def test_paper_preset(markers):
 def test_flat_diameter_options_for_pipeline_specs(markers):
     det = ContourDetector(markers, (1920, 1440), min_diameter_px=20, max_diameter_px=90)
     assert det.diameter_px == (20.0, 90.0)
-    assert ContourDetector(markers, (1920, 1440), max_diameter_px=90).diameter_px[0] == 14.0
+
+    # One flat option moves one end of the range; the other end behaves as the default's.
+    default = ContourDetector(markers, SIZE)
+    max_only = ContourDetector(markers, SIZE, max_diameter_px=30)
+    min_only = ContourDetector(markers, SIZE, min_diameter_px=12)
+    found = {}
+    for r in (2, 4, 14, 20, 25):  # sphere radius, px
+        frame = as_frame(render_frame(SIZE, [Sphere((300.3, 200.6), r, GREEN_BGR)]))
+        found[r] = tuple(d.detect(frame, markers=["elbow"])["elbow"].found
+                         for d in (default, max_only, min_only))
+    assert found == {2: (False, False, False),  # below the default minimum: all three
+                     4: (True, True, False),    # below min_diameter_px=12 only
+                     14: (True, True, True),
+                     20: (True, False, True),   # above max_diameter_px=30 only
+                     25: (False, False, False)}  # above the default maximum: all three

@@ -143,9 +143,17 @@ def test_a_session_without_encoders_reports_coverage_and_gaps_only():
     assert d["rows"][0]["joint1_deg"]["mean"] is None
 
 
-@pytest.mark.parametrize("fmt", FORMATS)
-def test_every_format_is_produced(rows, fmt):
-    assert format_report(rows, fmt).strip()
+FORMATTERS = {"text": format_text, "markdown": format_markdown, "csv": format_csv,
+              "json": format_json}
+
+
+def test_every_format_is_produced_by_its_own_formatter(rows):
+    assert set(FORMATTERS) == set(FORMATS)
+    outputs = {fmt: format_report(rows, fmt) for fmt in FORMATS}
+    for fmt, text in outputs.items():
+        assert text == FORMATTERS[fmt](rows), fmt
+    assert len(set(outputs.values())) == len(FORMATS)  # four different texts
+    assert format_report(rows) == outputs["text"]  # the default
 
 
 def test_an_unknown_format_names_the_valid_ones(rows):
