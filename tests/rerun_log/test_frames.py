@@ -14,13 +14,15 @@ from scara_view.rerun_log.blueprints import blueprint_for
 from scara_view.rerun_log.frames import ReplayLogger
 
 N = 6
+ANGLES = np.radians([0, 10, 20, 90, 20, 10])  # joint 1; frame 3: the arm leaves the view
+J2 = 0.3
 
 
 @pytest.fixture(scope="module")
 def recording(synth, tmp_path_factory):
     rr.set_strict_mode(True)
     path = tmp_path_factory.mktemp("rrd") / "replay.rrd"
-    specs = [parse_pipeline("default"), parse_pipeline("contour+none")]
+    specs = [parse_pipeline("default"), parse_pipeline("contour+none"), parse_pipeline("paper-pf")]
     pipes = [Pipeline(s, synth.manifest, synth.size, camera=synth.camera, plane=synth.plane)
              for s in specs]
     rec = rr.RecordingStream("scara-view-test")
@@ -28,23 +30,24 @@ def recording(synth, tmp_path_factory):
     logger = ReplayLogger(rec, synth.manifest, [s.key for s in specs], camera=synth.camera,
                           plane=synth.plane, undistort_every=2)
     logger.log_static()
-    angles = np.radians([0, 10, 20, 90, 20, 10])  # frame 3: the arm leaves the view
     traces = [PipelineTrace(s.name, s.key) for s in specs]
-    for i, a in enumerate(angles):
-        frame = synth.frame(i, a, 0.3)
+    estimates = {s.key: [] for s in specs}
+    for i, a in enumerate(ANGLES):
+        frame = synth.frame(i, a, J2)
         ests = [p.step(frame) for p in pipes]
-        for tr, e in zip(traces, ests, strict=True):
+        for tr, e, s in zip(traces, ests, specs, strict=True):
             tr.add(e)
-        logger.log_frame(frame, ests, encoder=np.array([a, 0.3]))
+            estimates[s.key].append(e)
+        logger.log_frame(frame, ests, encoder=np.array([a, J2]))
     logger.close()
     rec.flush()
     rec.disconnect()
-    enc = np.stack([angles, np.full(N, 0.3)], axis=1)
+    enc = np.stack([ANGLES, np.full(N, J2)], axis=1)
     summaries = []
     for tr in traces:
         a = tr.arrays()
         summaries.append(summarize(tr.name, a["status"], a["joints"], a["tip"], enc, (350, 260)))
-    return RrdReader(path), [s.key for s in specs], summaries
+    return RrdReader(path), [s.key for s in specs], summaries, estimates
 
 
 def _rows(reader, path):
@@ -55,7 +58,7 @@ def _rows(reader, path):
 
 
 def test_every_promised_entity_is_there(recording):
-    reader, keys, _ = recording
+    reader, keys, _, _ = recording
     entities = set(reader.store().schema().entity_paths())
     promised = {"/" + paths.CAMERA_IMAGE, "/" + paths.UNDISTORTED_IMAGE,
                 "/" + paths.WORLD_ENCODER_ARM, "/" + paths.CAMERA_ENCODER,
@@ -65,7 +68,7 @@ def test_every_promised_entity_is_there(recording):
                      f"/joints/joint1/{k}", f"/joints/joint2/{k}", f"/errors/joint1/{k}",
                      f"/errors/joint2/{k}", f"/errors/tip_mm/{k}", f"/status/{k}/tip",
                      f"/events/{k}"}
-    # promised.add(f"/camera/{keys[1]}/particles/tip")  # the particle filter shows its particles
+    promised.add(f"/camera/{keys[2]}/particles/tip")  # the particle filter shows its particles
     promised.add(f"/joints/joint1/{keys[0]}/predicted")  # coasting through the out-of-view frame
     promised.add(f"/undistorted/{keys[0]}/markers")
     assert promised <= entities, promised - entities
@@ -91,8 +94,12 @@ def test_the_fisheye_circle_is_drawn_only_where_it_cuts_the_image(synth, tmp_pat
         assert has == expect == (r < 0.5 * np.hypot(w, h)), (f, r)
 
 
+def _values(reader, path):
+    return np.array([v[0] for v in _rows(reader, path).column("Scalars:scalars").to_pylist()])
+
+
 def test_frame_counts_and_types(recording):
-    reader, keys, _ = recording
+    reader, keys, _, estimates = recording
     img = _rows(reader, "/" + paths.CAMERA_IMAGE)
     assert img.num_rows == N
     assert any("EncodedImage" in c for c in img.column_names)
@@ -103,34 +110,70 @@ def test_frame_counts_and_types(recording):
     assert status.num_rows == N
     values = [round(v[0]) for v in status.column("Scalars:scalars").to_pylist()]
     assert values[3] < 2 and values[0] == 2  # not measured while out of view
-    j1 = _rows(reader, f"/joints/joint1/{keys[0]}")
-    assert j1.num_rows >= N - 1
-    assert any("Scalars" in c for c in j1.column_names)
+    for key in keys:
+        # one value per frame: the angle in degrees where measured, NaN (a break) elsewhere
+        ests = estimates[key]
+        for j in ("joint1", "joint2"):
+            want = [np.degrees(getattr(e, j)) if e.status == "measured" else np.nan for e in ests]
+            np.testing.assert_allclose(_values(reader, f"/joints/{j}/{key}"), want, rtol=1e-12)
     pts = _rows(reader, f"/camera/{keys[0]}/markers")
     assert any("Points2D:positions" in c for c in pts.column_names)
 
 
-def test_errors_series_agree_with_the_evaluation(recording):
-    reader, keys, summaries = recording
+def test_particles_are_those_the_detector_drew(recording):
+    reader, keys, _, estimates = recording
+    drawn, cleared = {}, set()
+    path = f"/camera/{keys[2]}/particles/tip"
+    for chunk in reader.stream().filter(content=path, is_static=False).to_chunks():
+        b = chunk.to_record_batch()
+        frames = b.column("frame").to_pylist()
+        if "Points2D:positions" in b.schema.names:
+            drawn.update(zip(frames, b.column("Points2D:positions").to_pylist(), strict=True))
+        else:
+            cleared.update(frames)
+    with_particles = set()
+    for i, e in enumerate(estimates[keys[2]]):
+        parts = e.markers["tip"].observation.extra.get("particles")
+        if parts is not None:
+            with_particles.add(i)
+            np.testing.assert_allclose(drawn[i], parts, rtol=1e-6)
+    # out of view (frame 3) there are none: the last ones are cleared, not left standing
+    assert with_particles == set(drawn) == set(range(N)) - {3} and cleared == {3}
+
+
+def test_errors_series_agree_with_an_independent_computation(recording):
+    reader, keys, summaries, estimates = recording
+    L1, L2 = 350.0, 260.0
     for key, summ in zip(keys, summaries, strict=True):
-        err = _rows(reader, f"/errors/joint1/{key}")
-        vals = np.array([v[0] for v in err.column("Scalars:scalars").to_pylist()])
-        assert len(vals) == N  # one per frame: NaN where not measured, so lines break at gaps
-        vals = vals[np.isfinite(vals)]
-        assert len(vals) == summ.joint1.n  # the measured frames, no more
-        np.testing.assert_allclose(vals.mean(), summ.joint1.mean, rtol=1e-6, atol=1e-9)
-        tip = _rows(reader, f"/errors/tip_mm/{key}")
-        tvals = np.array([v[0] for v in tip.column("Scalars:scalars").to_pylist()])
-        np.testing.assert_allclose(np.nanmean(tvals), summ.tip_mm.mean, rtol=1e-6)
+        ests = estimates[key]
+        measured = np.array([e.status == "measured" for e in ests])
+        assert measured.sum() >= N - 1  # all but the out-of-view frame
+        est = np.array([[e.joint1, e.joint2] for e in ests])
+        # angles are small here: no wrap needed
+        want_j = np.where(measured[:, None], np.degrees(est - np.stack([ANGLES, np.full(N, J2)], 1)),
+                          np.nan)
+        tip_true = np.stack([L1 * np.sin(ANGLES) + L2 * np.sin(ANGLES + J2),
+                             L1 * np.cos(ANGLES) + L2 * np.cos(ANGLES + J2)], axis=1)
+        tips = np.array([e.tip_world for e in ests])
+        want_tip = np.where(measured, np.linalg.norm(tips - tip_true, axis=1), np.nan)
+        for k, j in enumerate(("joint1", "joint2")):
+            got = _values(reader, f"/errors/{j}/{key}")
+            assert len(got) == N  # one per frame: NaN where not measured, so lines break at gaps
+            np.testing.assert_allclose(got, want_j[:, k], rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(_values(reader, f"/errors/tip_mm/{key}"), want_tip, rtol=1e-9)
+        # and the evaluation's summary scores the same frames and numbers
+        assert summ.joint1.n == measured.sum()
+        np.testing.assert_allclose(summ.joint1.mean, np.nanmean(want_j[:, 0]), rtol=1e-9)
+        np.testing.assert_allclose(summ.tip_mm.mean, np.nanmean(want_tip), rtol=1e-9)
 
 
 def test_the_blueprint_reaches_the_file(recording):
-    reader, _, _ = recording
+    reader, _, _, _ = recording
     assert reader.blueprints()
 
 
 def test_gap_frames_say_their_cause(recording):
-    reader, keys, _ = recording
+    reader, keys, _, _ = recording
     gaps = _rows(reader, f"/events/{keys[0]}/gaps")
     texts = [t for t in gaps.column("TextLog:text").to_pylist()]
     texts = [t[0] if isinstance(t, list) else t for t in texts]
