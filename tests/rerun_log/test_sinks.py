@@ -1,11 +1,13 @@
 """Where recordings go: a file by default, a loopback-only web viewer with --serve."""
 
 import os
+import queue
 import re
 import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -52,6 +54,44 @@ def _listeners() -> set[tuple[str, int]]:
     return out
 
 
+def _until(condition, seconds: float, every: float = 0.1) -> bool:
+    """Poll `condition` until it holds or `seconds` pass; return whether it held."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(every)
+    return bool(condition())
+
+
+class _Output:
+    """A child's output, read on a thread: waiting for a line never blocks past a deadline."""
+
+    def __init__(self, stream):
+        self.lines: list[str] = []
+        self._q: queue.Queue = queue.Queue()
+        threading.Thread(target=self._pump, args=(stream,), daemon=True).start()
+
+    def _pump(self, stream):
+        for line in stream:
+            self._q.put(line)
+        self._q.put(None)  # end of output: the child exited
+
+    def wait_for(self, pattern: str, seconds: float) -> re.Match:
+        deadline = time.monotonic() + seconds
+        while (left := deadline - time.monotonic()) > 0:
+            try:
+                line = self._q.get(timeout=left)
+            except queue.Empty:
+                break
+            if line is None:
+                pytest.fail(f"the command ended before printing {pattern!r}:\n{''.join(self.lines)}")
+            self.lines.append(line)
+            if m := re.search(pattern, line):
+                return m
+        pytest.fail(f"no {pattern!r} within {seconds:.0f} s:\n{''.join(self.lines)}")
+
+
 @pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="needs Linux /proc")
 def test_serve_listens_on_loopback_only_and_stops_with_the_command():
     proc = subprocess.Popen(
@@ -59,28 +99,31 @@ def test_serve_listens_on_loopback_only_and_stops_with_the_command():
          "--serve"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
         cwd=DEMO.parent.parent)
     try:
-        url = None
-        deadline = time.time() + 60
-        while time.time() < deadline and url is None:
-            line = proc.stdout.readline()
-            m = re.search(r"web viewer: (\S+)", line)
-            if m:
-                url = m.group(1)
-        assert url, "no viewer address printed"
-        ports = [int(p) for p in re.findall(r"127\.0\.0\.1:(\d+)", url)]
-        assert len(ports) == 2
-        listening = _listeners()
+        out = _Output(proc.stdout)
+        url = out.wait_for(r"web viewer: (\S+)", 60).group(1)
+        ports = {int(p) for p in re.findall(r"127\.0\.0\.1:(\d+)", url)}
+        assert len(ports) == 2, url  # gRPC and web
+
+        def hosts(port):
+            return {h for h, p in _listeners() if p == port}
+
+        assert _until(lambda: all(hosts(p) for p in ports), 30), "the viewer's ports never opened"
         for port in ports:
-            hosts = {h for h, p in listening if p == port}
-            assert hosts == {"0100007F"}, (port, hosts)  # 127.0.0.1, nothing on 0.0.0.0
-        while "serving on 127.0.0.1" not in proc.stdout.readline():
-            pass
+            assert hosts(port) == {"0100007F"}, (port, hosts(port))  # 127.0.0.1, not 0.0.0.0
+        out.wait_for("serving on 127.0.0.1", 60)
         proc.send_signal(signal.SIGTERM)
         proc.wait(20)
-        time.sleep(0.5)
-        for port in ports:
+
+        def closed(port):
             with socket.socket() as s:
-                assert s.connect_ex(("127.0.0.1", port)) != 0, f"viewer still up on {port}"
+                return s.connect_ex(("127.0.0.1", port)) != 0
+
+        assert _until(lambda: all(closed(p) for p in ports), 10), "the viewer is still up"
     finally:
-        if proc.poll() is None:
-            os.kill(proc.pid, signal.SIGKILL)
+        if proc.poll() is None:  # a failed check: stop it as a user would, so it stops its viewer
+            proc.send_signal(signal.SIGTERM)
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                os.kill(proc.pid, signal.SIGKILL)
+                proc.wait(5)
