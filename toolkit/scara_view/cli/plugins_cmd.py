@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import click
 
 from .. import plugins as registry
@@ -9,8 +11,11 @@ from ..pipeline.spec import PRESETS
 
 
 def _summary(cls) -> str:
+    """The docstring's first line in plain words (no RST markup, no pointer to the source)."""
     doc = (cls.__doc__ or "").strip().splitlines()
-    return doc[0] if doc else ""
+    line = doc[0] if doc else ""
+    line = re.sub(r"``([^`]*)``", r"\1", line)
+    return re.sub(r"\s*\(see the module docstring[^)]*\)", "", line)
 
 
 @click.command("plugins")
