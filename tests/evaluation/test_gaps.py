@@ -143,18 +143,19 @@ def test_encoder_visibility_follows_the_rig():
     rig = Rig()
     camera = camera_model("fisheye", (480, 360))
     plane = PlaneHomography(rig.world_to_normalized())
-    j1 = np.radians([0.0, 20.0, 90.0, -90.0, np.nan])
+    j1 = np.radians([0.0, 20.0, 90.0, -90.0, 80.0, np.nan])
     enc = np.stack([j1, np.zeros_like(j1)], axis=1)
     vis = encoder_visibility(enc, (350.0, 260.0), camera, plane)
-    assert vis.shape == (5, 3) and vis.dtype == bool
-    for k in range(4):  # the simulator's own projection of its markers agrees
+    assert vis.shape == (6, 3) and vis.dtype == bool
+    for k in range(5):  # the simulator's own projection of its markers agrees
         X = rig.marker_positions(enc[k, 0], enc[k, 1])
         uv = rig.project(camera, X)
         np.testing.assert_array_equal(vis[k], camera.in_view(uv))
     assert vis[0].all() and vis[1].all()
     assert not vis[2, 2] and not vis[3, 2]  # the tip leaves the view at +-90 degrees
     assert vis[2, 0]  # the base never does
-    assert vis[4].all()  # not covered by the encoders: no evidence of leaving the view
+    assert vis[4].tolist() == [True, True, False]  # at 80 degrees only the tip is out
+    assert vis[5].all()  # not covered by the encoders: no evidence of leaving the view
     assert encoder_visibility(np.zeros((0, 2)), (350, 260), camera, plane).shape == (0, 3)
 
 

@@ -167,9 +167,9 @@ def test_a_hidden_elbow_is_not_confused_with_the_base(synth):
 # base. The contract's world frame has its origin at the base marker: the pipeline takes the
 # base where it sees it, so the angles and the tip (relative to the base) do not move.
 OFF_MM = np.array([25.0, -18.0])  # where the base lies in the calibration's world, mm
-# The base is drawn this many pixels off its true place in frames 0-4 (detection noise);
-# the five offsets sum to zero, so their mean is the true base. Frame 5: no offset.
-BASE_NOISE_PX = [(4, 0), (-4, 3), (0, -3), (3, 3), (-3, -3), (0, 0)]
+# The base is drawn this many pixels off its true place (detection noise). The first five
+# offsets sum to zero, so their mean is the true base; the sixth comes after the lock.
+BASE_NOISE_PX = [(4, 0), (-4, 3), (0, -3), (3, 3), (-3, -3), (3, -3)]
 OFF_J1 = np.radians([-20, -5, 10, 25, 35, 15])
 OFF_J2 = np.radians([30, 10, -10, -25, 5, 20])
 
@@ -199,7 +199,7 @@ def test_a_fixed_base_off_the_origin_is_its_running_mean(synth, off_base):
         assert est.status == "measured", (i, {k: v.reason for k, v in est.markers.items()})
         a, b = OFF_J1[i], OFF_J2[i]
         drawn = synth.true_pixels(a, b)[0] + BASE_NOISE_PX[i]
-        if i < len(BASE_NOISE_PX) - 1:
+        if i < 5:
             seen.append(plane.pixel_to_world(synth.camera, drawn))
         base = est.markers["base"]
         # the base is the mean of its detections so far (it stops looking after five)

@@ -29,6 +29,8 @@ def test_exact_at_samples_linear_between_nan_outside(tmp_path):
 def test_interpolation_wraps_the_short_way(tmp_path):
     a = np.pi - 0.1
     track = read_encoders(_write(tmp_path, f"t,joint1,joint2\n0,{a!r},{-a!r}\n1,{-a!r},{a!r}\n"))
+    # at the samples, the samples themselves: not unwrapped and wrapped back (off by an ulp)
+    np.testing.assert_array_equal(track.at([0.0, 1.0]), [[a, -a], [-a, a]])
     mid = track.at(0.5)
     # +179.4 deg -> -179.4 deg passes through 180 deg, not through 0
     assert abs(abs(mid[0]) - np.pi) < 1e-12 and abs(abs(mid[1]) - np.pi) < 1e-12
