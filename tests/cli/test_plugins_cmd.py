@@ -1,4 +1,6 @@
-"""`scara-view plugins`: every detector, tracker and preset, in words a terminal shows."""
+"""`scara-view plugins`: every detector, tracker, option and preset, in words a terminal shows."""
+
+import inspect
 
 from click.testing import CliRunner
 
@@ -7,40 +9,62 @@ from scara_view.cli.main import cli
 from scara_view.pipeline.spec import PRESETS, parse_pipeline
 
 
-def _sections(output):
-    """``{section: {name: rest of the line}}`` from the command's output."""
-    out, current = {}, None
+def _parse(output):
+    """``{section: {entry: (summary, {option: default})}}``; a section's own options under ''."""
+    sections, current, entry = {}, None, None
     for line in output.splitlines():
-        if not line.startswith(" "):
+        if not line.strip():
+            continue
+        if not line.startswith(" "):  # "detectors:", "presets (--preset NAME):"
             assert line.endswith(":"), line
-            current = out.setdefault(line[:-1], {})
-        else:
-            name, rest = line.strip().split(None, 1)
-            current[name] = rest
-    return out
+            current = sections.setdefault(line.split(" (")[0].rstrip(":"), {})
+            entry = current.setdefault("", ("", {}))
+        elif line[2] != " ":  # "  name   summary"
+            name, _, rest = line.strip().partition(" ")
+            entry = current[name] = (rest.strip(), {})
+        elif line[6] != " " and "=" in line.split()[0]:  # "      option=default   doc"
+            opt, default = line.split()[0].split("=", 1)
+            entry[1][opt] = default
+        # deeper lines continue a wrapped description; "(no options)" lists none
+    return sections
 
 
-def test_every_plugin_and_preset_is_listed():
+def _signature_default(value) -> str:
+    if value is None:
+        return "auto"
+    if isinstance(value, bool):
+        return str(value).lower()
+    return str(value) if isinstance(value, (int, float, str)) else "auto"
+
+
+def test_every_plugin_option_and_preset_is_listed():
     r = CliRunner().invoke(cli, ["plugins"])
     assert r.exit_code == 0, r.output
-    got = _sections(r.output)
-    assert list(got) == ["detectors", "trackers", "presets"]
+    assert "``" not in r.output and "docstring" not in r.output  # plain words on a terminal
+    got = _parse(r.output)
+    assert list(got) == ["detectors", "trackers", "pipeline options", "presets"]
     for kind in ("detector", "tracker"):
-        listed = got[f"{kind}s"]
+        listed = {k: v for k, v in got[f"{kind}s"].items() if k}
         assert list(listed) == plugins.available(kind)
-        for name, summary in listed.items():
-            first = plugins.load(kind, name).__doc__.strip().splitlines()[0]
-            # the docstring's first line, as plain words
-            assert summary and "``" not in summary and "docstring" not in summary, summary
-            assert summary.split()[0] == first.replace("``", "").split()[0], (name, summary)
-    assert list(got["presets"]) == list(PRESETS)
-    for name, text in got["presets"].items():
+        for name, (summary, options) in listed.items():
+            cls = plugins.load(kind, name)
+            first = inspect.getdoc(cls).splitlines()[0]
+            assert summary.split()[:2] == first.replace("``", "").split()[:2], (name, summary)
+            # the options are the constructor's keywords, with the defaults it has
+            params = {p.name: p.default for p in inspect.signature(cls.__init__).parameters.values()
+                      if p.kind == p.KEYWORD_ONLY and p.name != "annotations"}
+            assert list(options) == list(params), name
+            for opt, shown in options.items():
+                assert shown == _signature_default(params[opt]), (name, opt, params[opt])
+    level = got["pipeline options"][""][1]
+    assert level == {"base": parse_pipeline("contour+kalman").base, "tol_mm": "auto"}
+    presets = {k: v[0] for k, v in got["presets"].items() if k}
+    assert list(presets) == list(PRESETS)
+    for name, text in presets.items():
         # what is shown is a pipeline a user can type, and it means the preset
-        pipeline, base = text.split(", base ")
-        shown, preset = parse_pipeline(pipeline), PRESETS[name]
-        assert (shown.detector, shown.detector_options, shown.tracker, shown.tracker_options) == (
-            preset.detector, preset.detector_options, preset.tracker, preset.tracker_options)
-        assert base == preset.base
+        shown, preset = parse_pipeline(text), PRESETS[name]
+        fields = ("detector", "detector_options", "tracker", "tracker_options", "base", "tol_mm")
+        assert [getattr(shown, f) for f in fields] == [getattr(preset, f) for f in fields], name
 
 
 def test_a_broken_plugin_does_not_hide_the_others(monkeypatch):
@@ -56,8 +80,9 @@ def test_a_broken_plugin_does_not_hide_the_others(monkeypatch):
     monkeypatch.setattr(plugins, "load", load)
     r = CliRunner().invoke(cli, ["plugins"])
     assert r.exit_code == 0, r.output
-    detectors = _sections(r.output)["detectors"]
-    assert detectors["broken"] == "(cannot be loaded: ImportError: No module named 'their_package')"
+    detectors = {k: v for k, v in _parse(r.output)["detectors"].items() if k}
+    assert detectors["broken"][0] == ("(cannot be loaded: ImportError: No module named "
+                                      "'their_package')")
     assert set(detectors) == set(plugins.available("detector"))
-    assert detectors["contour"].startswith("HSV mask")  # the others are still described
-
+    assert detectors["contour"][0].startswith("HSV mask")  # the others are still described
+    assert "min_circularity" in detectors["contour"][1]
