@@ -21,9 +21,12 @@ def _rerun_output_options(fn):
               help="Keep intrinsics photos whose RMS is far above the rest (still reported).")
 @click.option("--no-log", is_flag=True, help="Do not write a Rerun recording.")
 @click.option("--quiet", "-q", is_flag=True, help="Print only the result, not each photo.")
+@click.option("--ros-yaml", type=click.Path(dir_okay=False), metavar="FILE",
+              help="Also write the camera as a ROS camera_info YAML (the ost.yaml layout of "
+                   "camera_calibration), for ROS nodes that rectify or project.")
 @_rerun_output_options
 @friendly_errors
-def calibrate(session, force, keep_outliers, no_log, quiet, output):
+def calibrate(session, force, keep_outliers, no_log, quiet, ros_yaml, output):
     """Calibrate SESSION's camera (calibration/intrinsics/*) and marker plane (calibration/plane.*).
 
     Writes calibration/camera.yaml and calibration/plane.yaml as the manifest's
@@ -37,6 +40,7 @@ def calibrate(session, force, keep_outliers, no_log, quiet, output):
     Examples:
       scara-view calibrate sessions/demo
       scara-view calibrate sessions/demo --force --spawn
+      scara-view calibrate sessions/demo --force --ros-yaml ost.yaml
     """
 
     from ..calibration.run import calibrate_session, format_report
@@ -46,6 +50,8 @@ def calibrate(session, force, keep_outliers, no_log, quiet, output):
     progress = None if quiet else (lambda msg: click.echo(f"  {msg}"))
     run = calibrate_session(sess, force=force, keep_outliers=keep_outliers, progress=progress)
     click.echo(format_report(run))
+    if ros_yaml:
+        _write_ros_yaml(ros_yaml, run)
     if no_log:
         return
     from ..calibration.log import blueprint, log_calibration
@@ -58,3 +64,13 @@ def calibrate(session, force, keep_outliers, no_log, quiet, output):
             log_calibration(rec, run)
     except OSError as e:
         raise UserError(f"cannot write the recording: {e}") from None
+
+
+def _write_ros_yaml(path, run) -> None:
+    from ..ingest import from_camera, write_ros_yaml
+
+    if run.camera is None:
+        raise UserError(f"--ros-yaml {path}: no camera was calibrated or read, nothing to write")
+    what = "the new" if run.intrinsics is not None else "calibration/camera.yaml's"
+    write_ros_yaml(path, from_camera(run.camera, run.session.name))
+    click.echo(f"ROS camera_info: {path} ({what} {run.camera.model} camera)")

@@ -62,6 +62,7 @@ def _add_commands():
         ("compare", "compare"),
         ("report", "report"),
         ("plugins_cmd", "plugins"),
+        ("import_cmd", "import_group"),
     ]:
         try:
             module = importlib.import_module(f"{__package__}.{mod}")
