@@ -29,9 +29,10 @@ def sessions(tmp_path_factory):
     base = tmp_path_factory.mktemp("calib")
     fish = _sim(base / "fish", seed=11)
     res = CliRunner().invoke(cli, ["calibrate", str(fish), "-q", "--save",
-                                   str(base / "fish.rrd")])
+                                   str(base / "fish.rrd"), "--ros-yaml", str(base / "ost.yaml")])
     assert res.exit_code == 0, res.output
-    out = {"fish": fish, "fish_output": res.output, "fish_rrd": base / "fish.rrd"}
+    out = {"fish": fish, "fish_output": res.output, "fish_rrd": base / "fish.rrd",
+           "fish_ost": base / "ost.yaml"}
     for name, kw in [("offset", dict(plane_offset_mm=15.0)),
                      ("chess", dict(plane_target_kind="chessboard"))]:
         s = _sim(base / name, seed=12, n_intrinsics=0, **kw)
@@ -101,6 +102,20 @@ def test_pinhole_session_with_offset(sessions):
     markers, grid = _plane_errors(root)
     assert markers.max() < 1.0 and grid.max() < 1.0
     assert run.plane.offset_mm == 15.0
+
+
+def test_ros_yaml_holds_the_calibrated_camera(sessions, tmp_path):
+    from scara_view.ingest import import_camera_info, read_ros_yaml, to_camera
+
+    cam = read_camera(sessions["fish"] / "calibration/camera.yaml")
+    assert f"ROS camera_info: {sessions['fish_ost']} (the new fisheye camera)" in sessions["fish_output"]
+    info, _ = read_ros_yaml(sessions["fish_ost"])
+    assert info.distortion_model == "equidistant" and info.camera_name == "sim-i"
+    assert to_camera(info)[0] == cam
+    # and back into another session of the rig, through scara-view import camera-info
+    other = shutil.copytree(sessions["offset"], tmp_path / "other")
+    import_camera_info(sessions["fish_ost"], other, force=True)
+    assert read_camera(other / "calibration/camera.yaml") == cam
 
 
 def test_existing_files_need_force(sessions):

@@ -258,7 +258,7 @@ def pick_topic(bag: Bag, name: str | None, msgtypes: tuple[str, ...], option: st
             raise SessionError(bag.path, f"{option} {topic.name}: is {topic.msgtype or 'of mixed types'}, "
                                f"not {want} (topics that are: {fits})")
         return topic, None
-    fits = bag.of_types(*msgtypes)
+    fits = [t for t in bag.of_types(*msgtypes) if t.count > 0]  # an empty topic is no choice
     if len(fits) == 1:
         return fits[0], f"{option} not given: using {fits[0].name}, the bag's only {want} topic"
     if len(fits) > 1:

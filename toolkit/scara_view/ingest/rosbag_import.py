@@ -239,6 +239,11 @@ def import_rosbag(bag, out, *, image_topic: str | None = None, joint_topic: str 
         ci, note = pick_topic(b, camera_info_topic, (CAMERA_INFO,), "--camera-info-topic",
                               required=False)
         result.notes += [note] if note else []
+        if jt is not None and jt.count == 0:
+            if pair is not None:
+                raise SessionError(b.path, f"--joint-topic {jt.name} has no messages")
+            result.warnings.append(f"{jt.name} has no messages")
+            jt = None
         if pair is not None and jt is None:
             raise SessionError(b.path, f"--joints {','.join(pair)} given but the bag has no "
                                f"JointState topic; it has {b.listing()}")
