@@ -15,7 +15,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 from rosbags.rosbag1 import Writer as Writer1
-from rosbags.rosbag2 import StoragePlugin
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin
 from rosbags.rosbag2 import Writer as Writer2
 from rosbags.typesys import Stores, get_typestore
 
@@ -34,14 +34,19 @@ def typestore(kind: str):
 class BagOut:
     """One writer behind one interface: ``add(topic, msgtype)``, ``write(conn, ns, msg)``."""
 
-    def __init__(self, path: Path, kind: str):
+    def __init__(self, path: Path, kind: str, compress: str | None = None):
         self.kind = kind
         self.ts = typestore(kind)
         if kind == "ros1":
             self.w = Writer1(path)
+            if compress:  # "lz4" or "bz2" chunks
+                self.w.set_compression(getattr(Writer1.CompressionFormat, compress.upper()))
         else:
             plugin = StoragePlugin.MCAP if kind == "mcap" else StoragePlugin.SQLITE3
             self.w = Writer2(path, version=9, storage_plugin=plugin)
+            if compress:  # "file" or "message" zstd compression (ros2 bag record --compression-mode)
+                self.w.set_compression(getattr(CompressionMode, compress.upper()),
+                                       CompressionFormat.ZSTD)
         self.w.open()
 
     def add(self, topic: str, msgtype: str):
@@ -103,7 +108,8 @@ def bag_path(root: Path, kind: str, name: str = "run") -> Path:
 def write_bag(session, root: Path, kind: str, *, frames=None, image: str = "compressed",
               joints=JOINTS, base_ns: int = BASE_NS, camera_info: bool = True,
               image_topic: str = "/camera/image_raw/compressed", name: str = "run",
-              compressed_format: str = "jpeg", pad_rows: int = 0) -> Path:
+              compressed_format: str = "jpeg", pad_rows: int = 0, compress: str | None = None
+              ) -> Path:
     """Write a bag of `session` and return its path.
 
     Parameters
@@ -126,10 +132,12 @@ def write_bag(session, root: Path, kind: str, *, frames=None, image: str = "comp
         Write the session's camera.yaml as CameraInfo on ``/camera/camera_info``.
     pad_rows : int
         Extra bytes at the end of each raw image row (``step > width * bpp``).
+    compress : str, optional
+        ROS 1: ``"lz4"`` or ``"bz2"`` chunks; ROS 2: ``"file"`` or ``"message"`` (zstd).
     """
     s = session if isinstance(session, Session) else Session(session)
     path = bag_path(Path(root), kind, name)
-    out = BagOut(path, kind)
+    out = BagOut(path, kind, compress)
     img_type = "sensor_msgs/msg/CompressedImage" if image == "compressed" else "sensor_msgs/msg/Image"
     c_img = out.add(image_topic, img_type)
     c_js = out.add("/joint_states", "sensor_msgs/msg/JointState")

@@ -136,6 +136,13 @@ def test_joint_messages_missing_a_joint_are_counted_and_skipped(tmp_path):
     np.testing.assert_allclose(enc.joints, [[0, 0], [0.5, -0.5], [1.5, -1.5], [2.0, -2.0]])
 
 
+def test_encoders_that_do_not_cover_every_frame_are_reported(tmp_path):
+    js = [(t, ("a", "b"), (t, t), None) for t in (-0.5, 0.0, 0.5, 1.0)]
+    res = import_rosbag(_tiny_bag(tmp_path, joints=js), tmp_path / "out")
+    assert ("encoders.csv: samples span -0.500 .. 1.000 s and do not cover 1 of 3 frames "
+            "(frame_000002.jpg at t=2.000 s first); they are not extrapolated") in res.warnings
+
+
 def test_zero_stamps_fall_back_to_receive_time_and_say_so(tmp_path):
     js = [(t, ("a", "b"), (t, t), 0) for t in (0.0, 1.0, 2.0)]
     bag = _tiny_bag(tmp_path, stamps=[0, 0, 0], joints=js)
@@ -153,8 +160,8 @@ def test_frames_whose_stamp_does_not_advance_are_skipped_with_a_count(tmp_path):
     bag = _tiny_bag(tmp_path, frames=(0.0, 1.0, 2.0, 3.0), stamps=stamps)
     res = import_rosbag(bag, tmp_path / "out")
     assert res.frames == 3
-    assert "1 frames whose time is not after the previous frame's skipped" in res.warnings[-1] or \
-        any("1 frames whose time is not after" in w for w in res.warnings)
+    assert ("1 frames whose time is not after the previous frame's skipped, first: "
+            "t=1.000000 s after t=1.000000 s") in res.warnings
     np.testing.assert_allclose(Session(tmp_path / "out").times, [0.0, 1.0, 3.0])
 
 

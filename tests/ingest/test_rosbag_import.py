@@ -63,6 +63,14 @@ def test_the_bare_storage_file_of_a_ros2_bag_imports_too(demo, bags, kind, tmp_p
     assert_same_session(Session(demo), Session(tmp_path / "out"), N_FRAMES)
 
 
+@pytest.mark.parametrize("kind,compress", [("ros1", "lz4"), ("ros1", "bz2"), ("mcap", "message"),
+                                            ("sqlite3", "file")])
+def test_compressed_bags(demo, tmp_path, kind, compress):
+    bag = write_bag(demo, tmp_path, kind, frames=2, compress=compress)
+    _import(bag, tmp_path / "out", manifest=demo)
+    assert_same_session(Session(demo), Session(tmp_path / "out"), 2)
+
+
 def test_a_file_named_otherwise_is_read_by_its_bytes(demo, bags, tmp_path):
     odd = tmp_path / "run.bag.active"
     shutil.copy(bags["ros1"], odd)

@@ -248,10 +248,10 @@ def import_rosbag(bag, out, *, image_topic: str | None = None, joint_topic: str 
             raise SessionError(b.path, f"--joints {','.join(pair)} given but the bag has no "
                                f"JointState topic; it has {b.listing()}")
         if jt is None:
-            result.warnings.append("no JointState topic: no encoders.csv (no errors against "
+            result.warnings.append("no JointState messages: no encoders.csv (no errors against "
                                    "the encoders in replay and report)")
         if ci is None:
-            result.notes.append("no CameraInfo topic: no calibration/camera.yaml (calibrate, or "
+            result.notes.append("no CameraInfo messages: no calibration/camera.yaml (calibrate, or "
                                 "scara-view import camera-info ost.yaml OUT)")
         result.image_topic, result.image_type = img.name, img.msgtype
         result.joint_topic = jt.name if jt else None
@@ -262,7 +262,7 @@ def import_rosbag(bag, out, *, image_topic: str | None = None, joint_topic: str 
         if ci is not None:
             result.camera = _first_camera(b, ci, explicit_model, result)
         with staged_folder(out, force=force) as tmp:
-            _stream(b, tmp, img, jt, ci, pair, start, duration, result, progress)
+            t0_ns = _stream(b, tmp, img, jt, ci, pair, start, duration, result, progress)
             if result.camera is not None:
                 write_camera(tmp / "calibration" / "camera.yaml", result.camera,
                              {"imported_from": f"{ci.name} of {bag_path.name}"})
@@ -273,6 +273,8 @@ def import_rosbag(bag, out, *, image_topic: str | None = None, joint_topic: str 
             result.notes += notes
             (tmp / "session.toml").write_text(text, encoding="utf-8")
             _check_written(tmp, result)
+            if result.joint_topic is not None:
+                _write_encoders(tmp, t0_ns, result)
     return result
 
 
@@ -297,7 +299,11 @@ def _first_camera(b: Bag, ci, explicit_model, result: RosbagImport) -> CameraMod
 
 
 def _stream(b: Bag, tmp: Path, img, jt, ci, pair, start, duration, result: RosbagImport,
-            progress) -> None:
+            progress) -> int:
+    """Read the bag once: frames and frames.csv, encoder samples to the scratch file.
+
+    Returns the first frame's time (ns), the zero of every time in the session.
+    """
     t_start, t_stop = _window(b, start, duration)
     windowed = bool(start) or duration is not None
     lo = t_start - round(PAD_S * 1e9) if windowed else None
@@ -419,10 +425,11 @@ def _stream(b: Bag, tmp: Path, img, jt, ci, pair, start, duration, result: Rosba
             raise SessionError(b.path, f"--joints {','.join(pair or ('?', '?'))}: no JointState "
                                f"message of {jt.name} has both ({jt_msgs} messages; joints "
                                f"named: {seen})")
-        _write_encoders(tmp, t0_ns, result)
         if joint_clock.source and frame_clock.source:
             _compare_clocks(frame_clock, joint_clock, result)
-    (tmp / _SCRATCH).unlink(missing_ok=True)
+    else:
+        (tmp / _SCRATCH).unlink(missing_ok=True)
+    return t0_ns
 
 
 def _frame_bytes(msg, msgtype: str) -> tuple[bytes, str, tuple[int, int] | None]:
@@ -474,10 +481,32 @@ def _joint_sample(msg, names, pair, missing: Skipped, at_ns: int):
 
 
 def _write_encoders(tmp: Path, t0_ns: int, result: RosbagImport) -> None:
-    with open(tmp / _SCRATCH, encoding="utf-8") as src, EncoderWriter(tmp) as enc:
+    """encoders.csv from the scratch file, relative to the first frame; then its coverage of the frames.
+
+    Both files are streamed line by line (a long bag has many joint samples), so
+    the encoders are checked here rather than by reading them back whole.
+    """
+    scratch = tmp / _SCRATCH
+    lo = None
+    with open(scratch, encoding="utf-8") as src, EncoderWriter(tmp) as enc:
         for line in src:
             t_ns, j1, j2 = line.rstrip("\n").split(",")
             enc.add((int(t_ns) - t0_ns) / 1e9, float(j1), float(j2))
+            lo = enc.last_t if lo is None else lo
+        hi = enc.last_t
+    scratch.unlink()
+    outside = []
+    with open(tmp / "frames.csv", encoding="utf-8") as f:
+        next(f)
+        for line in f:
+            name, t = line.rstrip("\n").split(",")
+            if not lo <= float(t) <= hi:
+                outside.append((name, float(t)))
+    if outside:
+        name, t = outside[0]
+        result.warnings.append(
+            f"encoders.csv: samples span {lo:.3f} .. {hi:.3f} s and do not cover {len(outside)} of "
+            f"{result.frames} frames ({name} at t={t:.3f} s first); they are not extrapolated")
 
 
 def _compare_clocks(frames: _Clock, joints: _Clock, result: RosbagImport) -> None:
@@ -494,9 +523,10 @@ def _compare_clocks(frames: _Clock, joints: _Clock, result: RosbagImport) -> Non
 
 
 def _check_written(tmp: Path, result: RosbagImport) -> None:
-    """Read the new session back as every command will; keep what `info` would call problems."""
+    """Read the new session back as every command will; keep what `info` would call problems.
+
+    Runs before encoders.csv is written (see `_write_encoders`).
+    """
     s = Session(tmp)
-    if s.encoders is not None:
-        len(s.encoders)
     report = inspect_session(s, decode=False)
     result.problems = [p.replace(str(tmp), str(result.out)) for p in report.problems]
