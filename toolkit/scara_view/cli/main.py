@@ -48,6 +48,7 @@ def cli():
     Start with the bundled demo:
       scara-view info sessions/demo        what a session holds, and its problems
       scara-view replay sessions/demo      detect, track, compute joint angles, log to Rerun
+      scara-view import rosbag BAG OUT     a session from a ROS 1 / ROS 2 bag or MCAP file
     """
 
 
