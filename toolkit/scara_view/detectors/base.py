@@ -35,6 +35,7 @@ REJECTED_SIZE = "rejected-size"      # colour blobs found, all too small or too 
 REJECTED_SHAPE = "rejected-shape"    # colour blobs of the right size, none circular enough
 NOT_ANNOTATED = "not-annotated"      # annotations.csv has no row for it
 FRAME_UNREADABLE = "frame-unreadable"
+NO_CALIBRATION = "no-calibration"    # the step needs camera.yaml / plane.yaml and there is none
 
 
 @dataclass(frozen=True)
@@ -124,7 +125,9 @@ class Detector(ABC):
         self.image_size = (int(image_size[0]), int(image_size[1]))
         self.camera = camera
         if options:
-            raise TypeError(f"{type(self).__name__} got unknown options: {', '.join(options)}")
+            from ..plugins import unknown_options_message
+
+            raise TypeError(unknown_options_message(type(self), options))
 
     @abstractmethod
     def detect(self, frame: Frame, hints: Mapping[str, SearchHint] | None = None,

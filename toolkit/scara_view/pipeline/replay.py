@@ -34,6 +34,8 @@ class PipelineTrace:
     tip: list[tuple[float, float]] = field(default_factory=list)
     marker_status: dict[str, list[str]] = field(default_factory=dict)
     marker_reason: dict[str, list[str]] = field(default_factory=dict)
+    # mm its closest candidate lay off the arm's circle when the geometry turned it away, else NaN
+    marker_misfit: dict[str, list[float]] = field(default_factory=dict)
 
     def add(self, est: FrameEstimate) -> None:
         self.frames.append(est.index)
@@ -44,6 +46,9 @@ class PipelineTrace:
         for name, me in est.markers.items():
             self.marker_status.setdefault(name, []).append(me.status)
             self.marker_reason.setdefault(name, []).append(me.reason)
+            obs = me.observation
+            misfit = obs.extra.get("misfit_mm", np.nan) if obs is not None else np.nan
+            self.marker_misfit.setdefault(name, []).append(float(misfit))
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {
@@ -63,6 +68,12 @@ class ReplayResult:
     traces: list[PipelineTrace]
     encoder: np.ndarray  # (N, 2) radians at the replayed frames' times
     skipped: list[tuple[int, str]]  # frames that could not be decoded
+    stopped: bool = False  # `should_stop` ended the replay before its last frame
+
+    @property
+    def frames(self) -> list[int]:
+        """Session indices of the frames replayed, in order."""
+        return self.traces[0].frames if self.traces else []
 
 
 _DONE = object()
@@ -120,7 +131,8 @@ def build_pipelines(session: Session, specs: Sequence[PipelineSpec], **kwargs) -
 
 def replay(session: Session, pipelines: Sequence[Pipeline], *, start: int = 0,
            stop: int | None = None, step: int = 1,
-           consumers: Sequence[Callable] = (), progress: Callable | None = None) -> ReplayResult:
+           consumers: Sequence[Callable] = (), progress: Callable | None = None,
+           should_stop: Callable[[], bool] | None = None) -> ReplayResult:
     """Stream a session's frames through every pipeline.
 
     Parameters
@@ -133,12 +145,20 @@ def replay(session: Session, pipelines: Sequence[Pipeline], *, start: int = 0,
         Each called as ``consumer(frame, estimates, encoder)`` per frame.
     progress : callable, optional
         Called with ``(frame_index)`` after each frame.
+    should_stop : callable, optional
+        Asked before each frame; when it returns True the replay ends there
+        (``ReplayResult.stopped``), with every frame before it processed and
+        consumed, so a recording and an export hold exactly those frames.
     """
     traces = [PipelineTrace(p.spec.name, p.spec.key) for p in pipelines]
     enc_all = session.encoder_angles()
     encoder_rows = []
     skipped = []
+    stopped = False
     for frame in prefetch(session.frames(start, stop, step)):
+        if should_stop is not None and should_stop():
+            stopped = True
+            break
         enc = enc_all[frame.index]
         encoder_rows.append(enc)
         estimates = [p.step(frame) for p in pipelines]
@@ -151,4 +171,4 @@ def replay(session: Session, pipelines: Sequence[Pipeline], *, start: int = 0,
         if progress is not None:
             progress(frame.index)
     encoder = np.asarray(encoder_rows, dtype=np.float64).reshape(-1, 2)
-    return ReplayResult(session, traces, encoder, skipped)
+    return ReplayResult(session, traces, encoder, skipped, stopped)
