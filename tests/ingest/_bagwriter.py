@@ -25,6 +25,7 @@ from scara_view.session import Session
 KINDS = ("ros1", "sqlite3", "mcap")
 BASE_NS = 1_700_000_000_123_456_789  # an epoch clock, not starting at zero
 JOINTS = ("scara_joint_1", "scara_joint_2")
+ENCODER_TAIL_S = 0.5  # with `frames`, encoder samples up to this long after the last frame
 
 
 def typestore(kind: str):
@@ -119,7 +120,8 @@ def write_bag(session, root: Path, kind: str, *, frames=None, image: str = "comp
         Folder for the bag.
     kind : {'ros1', 'sqlite3', 'mcap'}
     frames : int, optional
-        How many frames (from the first); default all.
+        How many frames (from the first), and the encoder samples up to
+        `ENCODER_TAIL_S` after the last of them; default all of both.
     image : str
         ``"compressed"`` (the files' bytes) or a raw encoding (``"rgb8"``,
         ``"bayer_rggb8"``, ``"mono16"``, ...), made from the decoded frames.
@@ -153,7 +155,8 @@ def write_bag(session, root: Path, kind: str, *, frames=None, image: str = "comp
             events.append((float(t_frames[i]), 0, "info", None))
     enc = s.encoders
     if enc is not None:
-        for t, (a, b) in zip(enc.t, enc.joints, strict=True):
+        keep = enc.t <= t_frames[-1] + ENCODER_TAIL_S if frames is not None else enc.t == enc.t
+        for t, (a, b) in zip(enc.t[keep], enc.joints[keep], strict=True):
             events.append((float(t), 2, "joint", (a, b)))
     events.append((float(t_frames[0]) + 0.001, 3, "noise", None))
     events.sort(key=lambda e: (e[0], e[1]))

@@ -155,6 +155,22 @@ def test_zero_stamps_fall_back_to_receive_time_and_say_so(tmp_path):
     np.testing.assert_allclose(s.encoders.t, [1e-9, 1.0 + 1e-9, 2.0 + 1e-9])
 
 
+def test_a_stamp_clock_that_starts_at_zero_is_still_the_stamp_clock(tmp_path):
+    # stamps 0, 1, 2 s while the bag's receive clock is an epoch one: the first zero is a time
+    js = [(t, ("a", "b"), (t, t), round(t * 1e9)) for t in (0.0, 0.5, 1.0, 1.5, 2.0)]
+    bag = _tiny_bag(tmp_path, stamps=[0, 10**9, 2 * 10**9], joints=js)
+    res = import_rosbag(bag, tmp_path / "out")
+    assert not any("receive" in n for n in res.notes + res.warnings)
+    s = Session(tmp_path / "out")
+    np.testing.assert_allclose(s.times, [0.0, 1.0, 2.0])
+    np.testing.assert_allclose(s.encoders.t, [0.0, 0.5, 1.0, 1.5, 2.0])
+    # a zero stamp later on is a missing stamp: skipped and counted
+    js[3] = (1.5, ("a", "b"), (1.5, 1.5), 0)
+    res = import_rosbag(_tiny_bag(tmp_path, joints=js, name="z"), tmp_path / "out2")
+    assert "1 joint messages with a zero header.stamp skipped, first: at 1.500 s of the bag" in \
+        res.warnings
+
+
 def test_frames_whose_stamp_does_not_advance_are_skipped_with_a_count(tmp_path):
     stamps = [BASE_NS, BASE_NS + 10**9, BASE_NS + 10**9, BASE_NS + 3 * 10**9]
     bag = _tiny_bag(tmp_path, frames=(0.0, 1.0, 2.0, 3.0), stamps=stamps)

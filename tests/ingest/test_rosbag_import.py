@@ -12,7 +12,7 @@ from scara_view.pipeline.replay import build_pipelines, replay
 from scara_view.pipeline.spec import parse_pipeline
 from scara_view.session import Session, SessionError
 
-from ._bagwriter import JOINTS, KINDS, write_bag
+from ._bagwriter import ENCODER_TAIL_S, JOINTS, KINDS, write_bag
 from .conftest import N_FRAMES
 
 JOINT_ARG = ",".join(JOINTS)
@@ -30,8 +30,9 @@ def assert_same_session(orig: Session, got: Session, n: int):
         assert b.endswith(".jpg")
     # frames.csv is relative to the first frame, whose time in the demo is 0
     np.testing.assert_array_equal(got.times, orig.times[:n] - orig.times[0])
-    np.testing.assert_array_equal(got.encoders.t, orig.encoders.t - orig.times[0])
-    np.testing.assert_allclose(got.encoders.joints, orig.encoders.joints, rtol=0, atol=1e-15)
+    sent = orig.encoders.t <= orig.times[n - 1] + ENCODER_TAIL_S
+    np.testing.assert_array_equal(got.encoders.t, orig.encoders.t[sent] - orig.times[0])
+    np.testing.assert_allclose(got.encoders.joints, orig.encoders.joints[sent], rtol=0, atol=1e-15)
     assert got.camera == orig.camera
     assert got.camera.model == orig.manifest.camera_model
 
@@ -128,7 +129,8 @@ def test_joint_order_follows_the_names_not_the_message(demo, tmp_path):
     bag = write_bag(demo, tmp_path, "ros1", frames=2)
     import_rosbag(bag, tmp_path / "swapped", joints=f"{JOINTS[1]},{JOINTS[0]}", manifest=demo)
     orig, got = Session(demo).encoders, Session(tmp_path / "swapped").encoders
-    np.testing.assert_allclose(got.joints, orig.joints[:, ::-1], atol=1e-15)
+    np.testing.assert_allclose(got.joints, orig.joints[: len(got), ::-1], atol=1e-15)
+    assert len(got) > 40
 
 
 def test_start_and_duration_cut_frames_and_keep_the_encoders_around_them(demo, tmp_path):

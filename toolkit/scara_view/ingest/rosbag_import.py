@@ -116,28 +116,47 @@ def _stamp_ns(msg) -> int:
 
 
 class _Clock:
-    """The time of a topic's messages: header stamps, or receive times when the first stamp is zero."""
+    """The time of a topic's messages: header stamps, or receive times for a topic never stamped.
+
+    `decide` looks at the topic's first few messages before the import: when
+    all their stamps are zero the driver does not stamp, and the bag's receive
+    times are used. Otherwise stamps are used; a zero stamp then is taken as
+    the clock's own zero for the first message (a clock that starts at 0), and
+    skipped and counted anywhere else.
+    """
+
+    LOOK = 3  # messages looked at
 
     def __init__(self, topic: str, role: str, notes: list[str]):
         self.topic, self.role, self.notes = topic, role, notes
-        self.source: str | None = None
-        self.offset_ns = 0  # stamp - receive time of the first message
+        self.source = "header"
+        self.offset_ns: int | None = None  # stamp - receive time of the first stamped message
+        self.seen = 0
         self.zero = Skipped(f"{role} messages with a zero header.stamp")
+        self.bag_start_ns = 0
+
+    def decide(self, bag: Bag, topic) -> None:
+        self.bag_start_ns = bag.start_ns
+        stamps = []
+        for conn, log_ns, raw in bag.reader.messages(connections=topic.connections):
+            stamps.append(_stamp_ns(bag.deserialize(raw, conn.msgtype, topic.name, log_ns)))
+            if len(stamps) == self.LOOK:
+                break
+        if stamps and not any(stamps):
+            self.source = "receive"
+            self.notes.append(f"{self.topic}: header.stamp is zero, so {self.role} times are the "
+                              "bag's receive times")
 
     def time(self, stamp_ns: int, log_ns: int) -> int | None:
-        if self.source is None:
-            if stamp_ns == 0:
-                self.source = "receive"
-                self.notes.append(f"{self.topic}: header.stamp is zero, so {self.role} times are "
-                                  "the bag's receive times")
-            else:
-                self.source = "header"
-                self.offset_ns = stamp_ns - log_ns
+        first = self.seen == 0
+        self.seen += 1
         if self.source == "receive":
             return log_ns
-        if stamp_ns == 0:
-            self.zero.add(f"at {log_ns / 1e9:.3f} s (receive time)")
+        if stamp_ns == 0 and not first:
+            self.zero.add(f"at {(log_ns - self.bag_start_ns) / 1e9:.3f} s of the bag")
             return None
+        if self.offset_ns is None and stamp_ns:
+            self.offset_ns = stamp_ns - log_ns
         return stamp_ns
 
 
@@ -319,7 +338,10 @@ def _stream(b: Bag, tmp: Path, img, jt, ci, pair, start, duration, result: Rosba
         messages = progress(messages, total)
 
     frame_clock = _Clock(img.name, "frame", result.notes)
+    frame_clock.decide(b, img)
     joint_clock = _Clock(jt.name, "joint", result.notes) if jt else None
+    if joint_clock is not None:
+        joint_clock.decide(b, jt)
     skipped_frames = Skipped("frames whose time is not after the previous frame's")
     bad_images = Skipped("image messages that are not images")
     missing = Skipped("JointState messages without both joints")
@@ -425,8 +447,7 @@ def _stream(b: Bag, tmp: Path, img, jt, ci, pair, start, duration, result: Rosba
             raise SessionError(b.path, f"--joints {','.join(pair or ('?', '?'))}: no JointState "
                                f"message of {jt.name} has both ({jt_msgs} messages; joints "
                                f"named: {seen})")
-        if joint_clock.source and frame_clock.source:
-            _compare_clocks(frame_clock, joint_clock, result)
+        _compare_clocks(frame_clock, joint_clock, result)
     else:
         (tmp / _SCRATCH).unlink(missing_ok=True)
     return t0_ns
@@ -513,6 +534,8 @@ def _compare_clocks(frames: _Clock, joints: _Clock, result: RosbagImport) -> Non
     if frames.source != joints.source:
         result.warnings.append(f"frame times are {frames.source} times and joint times "
                                f"{joints.source} times: they may be apart by the transport delay")
+        return
+    if frames.offset_ns is None or joints.offset_ns is None:
         return
     gap = abs(frames.offset_ns - joints.offset_ns) / 1e9
     if frames.source == "header" and gap > 1.0:
