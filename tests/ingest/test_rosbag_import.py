@@ -171,6 +171,16 @@ def test_force_never_replaces_a_folder_that_is_not_a_session(bags, tmp_path):
     assert (out / "thesis.tex").read_text() == "precious"
 
 
+def test_out_may_not_hold_the_bag(bags, tmp_path):
+    out = tmp_path / "rig"
+    out.mkdir()
+    (out / "session.toml").write_text("")
+    bag = shutil.copy(bags["ros1"], out / "run.bag")
+    with pytest.raises(SessionError, match="holds the bag"):
+        _import(bag, out, force=True)
+    assert (out / "run.bag").exists()
+
+
 def test_a_failure_midway_leaves_nothing_under_out(demo, bags, tmp_path, monkeypatch):
     from scara_view.session import writing
 

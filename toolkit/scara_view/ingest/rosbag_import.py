@@ -173,6 +173,8 @@ def import_rosbag(bag, out, *, image_topic: str | None = None, joint_topic: str 
     """
     out = Path(out)
     bag_path = Path(bag)
+    if bag_path.resolve().is_relative_to(out.resolve()):
+        raise SessionError(out, f"holds the bag {bag_path}; write the session somewhere else")
     check_target(out, force=force)
     pair = _joint_names(joints)
     user_manifest = check_user_manifest(manifest) if manifest is not None else None
