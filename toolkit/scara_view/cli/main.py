@@ -62,6 +62,7 @@ def _add_commands():
         ("replay", "replay"),
         ("compare", "compare"),
         ("report", "report"),
+        ("sweep", "sweep"),
         ("plugins_cmd", "plugins"),
         ("import_cmd", "import_group"),
     ]:
