@@ -197,3 +197,48 @@ def test_a_failure_midway_leaves_nothing_under_out(demo, bags, tmp_path, monkeyp
     with pytest.raises(KeyboardInterrupt):
         _import(bags["ros1"], tmp_path / "out", manifest=demo)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_stopped_import_is_a_partial_session_that_says_so(demo, bags, tmp_path):
+    from scara_view.ingest import import_rosbag
+    from scara_view.session import Session
+
+    frames = {"n": 0}
+
+    def stop_after_two_frames():
+        frames["n"] = len(list((tmp_path / ".").glob(".out.partial-*/frames/*")))
+        return frames["n"] >= 2
+
+    res = import_rosbag(bags["mcap"], tmp_path / "out", manifest=demo, joints=JOINT_ARG,
+                        should_stop=stop_after_two_frames)
+    assert res.stopped and res.frames == 2
+    s = Session(tmp_path / "out")  # a session every command reads
+    assert len(s) == 2 and "PARTIAL" in s.manifest.description
+    assert [p.name for p in tmp_path.iterdir()] == ["out"]
+
+
+def test_ctrl_c_during_an_import_exits_130_with_a_partial_session(demo, bags, tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    # A slow reader: the signal arrives while the bag is being read.
+    script = (
+        "import os, signal, sys, time\n"
+        "from scara_view.ingest import topics\n"
+        "real = topics.FrameTopic.take\n"
+        "def take(self, *a, **k):\n"
+        "    real(self, *a, **k)\n"
+        "    if self.count == 2: os.kill(os.getpid(), signal.SIGINT)\n"
+        "topics.FrameTopic.take = take\n"
+        "from scara_view.cli.main import main\n"
+        "sys.argv = ['scara-view', 'import', 'rosbag', sys.argv[1], sys.argv[2], '-q',"
+        " '--manifest', sys.argv[3], '--joints', sys.argv[4]]\n"
+        "main()\n")
+    r = subprocess.run([sys.executable, "-c", script, str(bags["ros1"]), str(tmp_path / "out"),
+                        str(demo), JOINT_ARG], capture_output=True, text=True, timeout=120,
+                       env={**os.environ})
+    assert r.returncode == 130, r.stderr
+    assert "interrupted by SIGINT" in r.stderr and "first 2 frames" in r.stderr
+    assert "Traceback" not in r.stderr
+    assert len(list((tmp_path / "out" / "frames").iterdir())) == 2

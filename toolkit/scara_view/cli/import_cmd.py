@@ -76,10 +76,13 @@ def rosbag(bag, out, image_topic, joint_topic, joints, camera_info_topic, manife
       scara-view import rosbag rosbag2_2026_03_01/ run2 --start 30 --duration 60
     """
     from ..ingest import import_rosbag
+    from ..jobs import stop_on_signals
 
-    res = import_rosbag(bag, out, image_topic=image_topic, joint_topic=joint_topic, joints=joints,
-                        camera_info_topic=camera_info_topic, manifest=manifest, start=start,
-                        duration=duration, force=force, progress=None if quiet else _progress)
+    with stop_on_signals() as stop:
+        res = import_rosbag(bag, out, image_topic=image_topic, joint_topic=joint_topic,
+                            joints=joints, camera_info_topic=camera_info_topic, manifest=manifest,
+                            start=start, duration=duration, force=force,
+                            progress=None if quiet else _progress, should_stop=stop)
     fmt = ", ".join(f"{n} {s}" for s, n in sorted(res.frame_formats.items()))
     how = "bytes unchanged" if res.image_type.endswith("CompressedImage") else "lossless PNG"
     click.echo(f"session {res.out} from {res.bag} ({res.kind})")
@@ -101,6 +104,11 @@ def rosbag(bag, out, image_topic, joint_topic, joints, camera_info_topic, manife
     _lines("problems (as scara-view info sees them)", res.problems)
     click.echo(f"next: put the plane photo in {res.out}/calibration/ and run "
                f"`scara-view calibrate {res.out}`, then `scara-view replay {res.out}`")
+    if res.stopped:
+        click.secho(f"interrupted by {stop.signal_name}: {res.out} holds the first {res.frames} "
+                    f"frames ({res.duration_s:.3f} s) of the bag, a partial session; import "
+                    "again with --force for all of it", fg="yellow", err=True)
+        sys.exit(stop.exit_status)
 
 
 @import_group.command("camera-info")

@@ -71,11 +71,14 @@ class RosbagImport:
         What was skipped or looks wrong.
     problems : list of str
         What ``scara-view info`` finds in the written session.
+    stopped : bool
+        `should_stop` ended the import early: OUT holds the frames read until then.
     """
 
     out: Path
     bag: Path
     kind: str = ""
+    stopped: bool = False
     image_topic: str = ""
     image_type: str = ""
     joint_topic: str | None = None
@@ -128,13 +131,17 @@ def _describe(result: RosbagImport, bag: Bag, start, duration, manifest: Path | 
         parts.append(f"bag time {start or 0:g} s to {end}")
     parts.append(f"manifest from {manifest.resolve()}" if manifest else
                  "manifest: the contract's example values (edit them)")
+    if result.stopped:
+        parts.append(f"PARTIAL: the import was stopped after {result.frames} frames "
+                     f"({result.duration_s:.3f} s)")
     return "; ".join(parts)
 
 
 def import_rosbag(bag, out, *, image_topic: str | None = None, joint_topic: str | None = None,
                   joints=None, camera_info_topic: str | None = None, manifest=None,
                   start: float | None = None, duration: float | None = None, force: bool = False,
-                  progress: Callable[[Iterable, int], Iterable] | None = None) -> RosbagImport:
+                  progress: Callable[[Iterable, int], Iterable] | None = None,
+                  should_stop: Callable[[], bool] | None = None) -> RosbagImport:
     """Write a session folder from a ROS 1 bag, a ROS 2 bag or an MCAP file.
 
     Parameters
@@ -158,6 +165,10 @@ def import_rosbag(bag, out, *, image_topic: str | None = None, joint_topic: str 
         Replace an existing session folder `out`.
     progress : callable, optional
         ``progress(messages, length) -> messages``, wrapped around the loop.
+    should_stop : callable, optional
+        Asked between messages (e.g. a `jobs.StopFlag`); True ends the import
+        there, and OUT becomes a session of the frames read so far (its
+        description says it is partial, `RosbagImport.stopped` is True).
 
     Returns
     -------
@@ -215,7 +226,7 @@ def import_rosbag(bag, out, *, image_topic: str | None = None, joint_topic: str 
             result.camera = _first_camera(b, ci, explicit_model, result)
         with staged_folder(out, force=force) as tmp:
             t0_ns, joint_rows = _stream(b, tmp, img, jt, ci, pair, start, duration, result,
-                                        progress)
+                                        progress, should_stop)
             if result.camera is not None:
                 write_camera(tmp / "calibration" / "camera.yaml", result.camera,
                              {"imported_from": f"{ci.name} of {bag_path.name}"})
@@ -254,7 +265,7 @@ def _first_camera(b: Bag, ci, explicit_model, result: RosbagImport) -> CameraMod
 
 
 def _stream(b: Bag, tmp: Path, img, jt, ci, pair, start, duration, result: RosbagImport,
-            progress) -> tuple[int, JointTopic | None]:
+            progress, should_stop=None) -> tuple[int, JointTopic | None]:
     """Read the bag once: frames and frames.csv, encoder samples to a scratch file.
 
     Returns the first frame's time (ns), the zero of every time in the
@@ -285,6 +296,9 @@ def _stream(b: Bag, tmp: Path, img, jt, ci, pair, start, duration, result: Rosba
         handlers[ci.name] = infos
     try:
         for conn, log_ns, raw in messages:
+            if should_stop is not None and should_stop():
+                result.stopped = True
+                break
             handlers[conn.topic].take(conn, log_ns, raw)
     finally:
         for h in (frames, joints):
