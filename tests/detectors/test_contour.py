@@ -251,3 +251,19 @@ def test_flat_diameter_options_for_pipeline_specs(markers):
     # explicit options win over the markers' own ranges
     sized = [replace(m, diameter_px=(50, 70)) for m in markers]
     assert set(ContourDetector(sized, SIZE, max_diameter_px=90).diameters.values()) == {(50, 90)}
+
+    # One flat option moves one end of the range; the other end behaves as the default's
+    # (markers without sizes: the wide range, 6-144 px at 640x480).
+    default = ContourDetector(markers, SIZE)
+    max_only = ContourDetector(markers, SIZE, max_diameter_px=30)
+    min_only = ContourDetector(markers, SIZE, min_diameter_px=12)
+    found = {}
+    for r in (2, 4, 14, 20, 80):  # sphere radius, px
+        frame = as_frame(render_frame(SIZE, [Sphere((300.3, 200.6), r, GREEN_BGR)]))
+        found[r] = tuple(d.detect(frame, markers=["elbow"])["elbow"].found
+                         for d in (default, max_only, min_only))
+    assert found == {2: (False, False, False),  # below the default minimum: all three
+                     4: (True, True, False),    # below min_diameter_px=12 only
+                     14: (True, True, True),
+                     20: (True, False, True),   # above max_diameter_px=30 only
+                     80: (False, False, False)}  # above the default maximum: all three
