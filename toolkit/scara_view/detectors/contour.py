@@ -13,7 +13,9 @@ candidate when
 * its *circularity* is at least ``min_circularity``,
 * regrown, it does not *run on* to the edge of its own padded bounding box
   (a sphere's shading ends within a few pixels; a patch of a carpet, a
-  circuit board or a leaf of the marker's colour goes on), and
+  circuit board or a leaf of the marker's colour goes on); a blob that does
+  is regrown once more with the shallower factors ``RUN_ON_RETRY`` (a
+  marker touching a darker thing of its hue) before it is turned away, and
 * it does not run past an edge of the search window that lies inside the image.
 
 Circularity here is ``sqrt(l_min / l_max) * A / A_hull``: the axis ratio of
@@ -297,10 +299,13 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
     runs_on = 0
     for c in contours:
         if grow is not None and cv2.contourArea(c) >= 0.25 * min_area:
-            c, on = _grow_blob(hsv, c, hsv_ranges, grow, open_px, close_px)
+            g, on = _grow_blob(hsv, c, hsv_ranges, grow, open_px, close_px)
+            if on:  # touching something darker of its hue? grow less before giving up
+                g, on = _grow_blob(hsv, c, hsv_ranges, RUN_ON_RETRY, open_px, close_px)
             if on:
                 runs_on += 1
                 continue
+            c = g
         if any(interior_edges):
             x, y, w, h = cv2.boundingRect(c)
             if ((interior_edges[0] and x == 0) or (interior_edges[1] and y == 0)
@@ -532,6 +537,8 @@ class ContourDetector(Detector):
         return [], reasons[0]
 
 
+#: The shallower regrowth tried when a blob runs on (a marker touching a darker thing of its hue).
+RUN_ON_RETRY = (0.9, 0.6)
 COARSE_MIN_PIXELS = 400 * 400  # windows larger than this are searched coarse-to-fine
 
 

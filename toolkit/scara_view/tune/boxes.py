@@ -24,6 +24,11 @@ pushed outwards, round-robin, while the background it adds stays under
 ``MARGIN_BG`` of the background, up to ``MARGIN_CAP`` (hue 4, S 32, V 48),
 so that drifting light and paint still pass.
 
+The marker's pixels are scored as they are and as they would be under a
+light 20 % dimmer and 20 % brighter (`relit`: V scaled, hue and saturation
+kept), so that frames that were not clicked, under other light, still pass
+where the background allows.
+
 `learn_boxes` adds a second box, learnt on the marker pixels the first one
 missed, when the first takes less than ``SECOND_BOX_BELOW`` of the marker
 and the second adds at least ``SECOND_BOX_GAIN`` (a two-tone marker, or a
@@ -46,6 +51,7 @@ MARGIN_CAP = (4, 32 // SV_BIN, 48 // SV_BIN)
 MARGIN_FLOOR = 0.5  # lower S and V bounds stay above this share of the marker's 1st percentile
 SECOND_BOX_BELOW = 0.85
 SECOND_BOX_GAIN = 0.05
+LIGHT_GAINS = (1.0, 0.8, 1.2)  # light levels the marker's pixels are scored under
 _STEPS = (1, 4)
 
 
@@ -259,9 +265,25 @@ def two_means(hsv, iterations: int = 10) -> np.ndarray:
     return lab
 
 
+def relit(hsv, gains=LIGHT_GAINS) -> np.ndarray:
+    """Pixels ``(N, 3)`` as they would be under each light level in `gains` (V scaled, H and S
+    kept: a brighter or dimmer light on the same paint), stacked."""
+    p = np.asarray(hsv, dtype=np.float64).reshape(-1, 3)
+    out = []
+    for g in gains:
+        q = p.copy()
+        q[:, 2] = np.clip(np.round(q[:, 2] * g), 0, 255)
+        out.append(q)
+    return np.vstack(out).astype(np.uint8)
+
+
 def _best_box(px: np.ndarray, background: HSVCounts) -> Box:
-    """`learn_box` from the percentile box of all pixels and of each of their `two_means` halves."""
-    marker = HSVCounts(px)
+    """`learn_box` from the percentile box of all pixels and of each of their `two_means` halves.
+
+    The score counts the marker's pixels under the light levels of `LIGHT_GAINS` too (`relit`),
+    so that a box is only as tight in V as the background forces it to be.
+    """
+    marker = HSVCounts(relit(px))
     starts = [start_box(px)]
     if len(px) >= 40:
         lab = two_means(px)
