@@ -59,6 +59,7 @@ def _add_commands():
         ("info", "info"),
         ("simulate", "simulate"),
         ("calibrate", "calibrate"),
+        ("tune", "tune"),
         ("replay", "replay"),
         ("compare", "compare"),
         ("report", "report"),

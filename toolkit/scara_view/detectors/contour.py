@@ -10,7 +10,12 @@ candidate when
 
 * its area is at least ``min_area`` and the diameter of its fitted circle lies
   in ``diameter_px`` (the expected apparent size),
-* its *circularity* is at least ``min_circularity``, and
+* its *circularity* is at least ``min_circularity``,
+* regrown, it does not *run on* to the edge of its own padded bounding box
+  (a sphere's shading ends within a few pixels; a patch of a carpet, a
+  circuit board or a leaf of the marker's colour goes on); a blob that does
+  is regrown once more with the shallower factors ``RUN_ON_RETRY`` (a
+  marker touching a darker thing of its hue) before it is turned away, and
 * it does not run past an edge of the search window that lies inside the image.
 
 Circularity here is ``sqrt(l_min / l_max) * A / A_hull``: the axis ratio of
@@ -75,12 +80,11 @@ from .base import (
 )
 from .circle import fit_circle_consensus, fit_circle_robust, limb_points, sphere_centre_pixel
 from .colour import Window, hsv_mask, hysteresis_mask, search_window, to_hsv
+from .sizes import detector_diameters, union
 
+#: The paper's image size: its smallest marker area and the blob detector's default
+#: working scale are given at this size and scaled with the image.
 REFERENCE_SIZE = (1920, 1440)
-# At 1920x1440 with the project's fisheye, 25 mm spheres 300-900 mm away are
-# about 20-70 px across (the simulator's base marker, nearest the camera, 92 px);
-# the defaults leave a margin either side.
-REFERENCE_DIAMETER_PX = (14.0, 130.0)
 PAPER_MIN_AREA_PX = 900.0  # the paper's smallest marker blob at 1920x1440
 _UNSET = object()
 CENTRE_METHODS = ("limb", "circle", "centroid", "ellipse", "enclosing")
@@ -90,12 +94,6 @@ def image_scale(image_size: tuple[int, int]) -> float:
     """Linear scale of an image relative to the reference 1920x1440."""
     return float(np.sqrt(image_size[0] * image_size[1]
                          / (REFERENCE_SIZE[0] * REFERENCE_SIZE[1])))
-
-
-def default_diameter_px(image_size: tuple[int, int]) -> tuple[float, float]:
-    """Expected marker diameters ``(min, max)`` in pixels, scaled to the image size."""
-    s = image_scale(image_size)
-    return (REFERENCE_DIAMETER_PX[0] * s, REFERENCE_DIAMETER_PX[1] * s)
 
 
 @dataclass
@@ -202,7 +200,11 @@ def _grow_blob(hsv: np.ndarray, contour: np.ndarray, hsv_ranges, grow, open_px, 
     """Regrow one blob with `colour.hysteresis_mask` in its padded bounding box.
 
     Returns the grown blob's outer contour (window coordinates), or the
-    input contour when growing finds nothing better.
+    input contour when growing finds nothing better, and whether the grown
+    blob *runs on*: reaches an edge of the padded box that lies inside the
+    window. A sphere's shaded underside ends within a few pixels of its
+    lit part; a blob that grows to the box's edge is a patch of a larger
+    surface of the marker's colour (a green carpet, a circuit board, a leaf).
     """
     x, y, w, h = cv2.boundingRect(contour)
     pad = int(max(3, 0.35 * max(w, h)))
@@ -215,9 +217,12 @@ def _grow_blob(hsv: np.ndarray, contour: np.ndarray, hsv_ranges, grow, open_px, 
     grown = clean_mask(hysteresis_mask(sub, hsv_ranges, *grow, strong=seed), open_px, close_px)
     cs, _ = cv2.findContours(grown, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     if not cs:
-        return contour
+        return contour, False
     best = max(cs, key=cv2.contourArea)
-    return best + np.array([x0, y0], dtype=best.dtype)
+    bx, by, bw, bh = cv2.boundingRect(best)
+    runs_on = ((x0 > 0 and bx == 0) or (y0 > 0 and by == 0)
+               or (x1 < W and bx + bw >= x1 - x0) or (y1 < H and by + bh >= y1 - y0))
+    return best + np.array([x0, y0], dtype=best.dtype), runs_on
 
 
 def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
@@ -291,9 +296,16 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
     shape_rejects: list[float] = []
     cut = 0
     H, W = mask.shape[:2]
+    runs_on = 0
     for c in contours:
         if grow is not None and cv2.contourArea(c) >= 0.25 * min_area:
-            c = _grow_blob(hsv, c, hsv_ranges, grow, open_px, close_px)
+            g, on = _grow_blob(hsv, c, hsv_ranges, grow, open_px, close_px)
+            if on:  # touching something darker of its hue? grow less before giving up
+                g, on = _grow_blob(hsv, c, hsv_ranges, RUN_ON_RETRY, open_px, close_px)
+            if on:
+                runs_on += 1
+                continue
+            c = g
         if any(interior_edges):
             x, y, w, h = cv2.boundingRect(c)
             if ((interior_edges[0] and x == 0) or (interior_edges[1] and y == 0)
@@ -332,6 +344,9 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
         out.sort(key=lambda c: -c.score)
         return out, ""
     n = len(contours)
+    if runs_on and runs_on + cut >= n - small:
+        return [], (f"{REJECTED_SHAPE}: {runs_on} blob(s) run on into more of the marker's colour "
+                    "(a surface of that colour, not a sphere)")
     if cut == n:
         return [], (f"{REJECTED_SIZE}: {cut} blob(s) run past the search window's edge "
                     "(larger than a marker, or off the hint)")
@@ -400,10 +415,12 @@ class ContourDetector(Detector):
     markers, image_size, camera
         See `Detector`.
     diameter_px : (float, float), optional
-        Accepted apparent marker diameters in pixels (or the flat options
-        ``min_diameter_px``, ``max_diameter_px``, which a pipeline spec such
-        as ``contour(min_diameter_px=20)`` can pass); default
-        `default_diameter_px` (14-130 px at 1920x1440, scaled with the image).
+        Accepted apparent marker diameters in pixels for every marker (or the
+        flat options ``min_diameter_px``, ``max_diameter_px``, which a
+        pipeline spec such as ``contour(min_diameter_px=20)`` can pass).
+        Default: each marker's own ``MarkerSpec.diameter_px``, which the
+        pipeline fills from the manifest or the calibration (`sizes`), else a
+        wide range.
     min_area : float, optional
         Smallest blob area in px^2; default half the smallest disc. The paper
         used 900 px^2 at 1920x1440.
@@ -453,8 +470,9 @@ class ContourDetector(Detector):
         self.preset = preset
         if centre not in CENTRE_METHODS:
             raise ValueError(f"unknown centre method {centre!r}; valid: {', '.join(CENTRE_METHODS)}")
-        self.diameter_px = _check_diameter(diameter_px, image_size, min_diameter_px,
-                                           max_diameter_px)
+        self.diameters = detector_diameters(self.markers, self.image_size, diameter_px,
+                                            min_diameter_px, max_diameter_px)
+        self.diameter_px = union(self.diameters.values())
         if not 0 <= min_circularity <= 1:
             raise ValueError(f"min_circularity must be in [0, 1], got {min_circularity}")
         self.min_area = min_area
@@ -479,8 +497,9 @@ class ContourDetector(Detector):
                 cands, why = self._measure(frame.image, cache, win, spec)
             return drop_out_of_view(cands, why, self.camera)
 
-        return windowed_search(self, hints, markers,
-                               search, lambda name, got: observation(name, *got))
+        return windowed_search(
+            self, hints, markers, search,
+            lambda name, got: observation(name, *within_size(*got, self.diameters[name])))
 
     def _measure(self, image, cache, win: Window, spec) -> tuple[list[Candidate], str]:
         return find_candidates(
@@ -518,6 +537,8 @@ class ContourDetector(Detector):
         return [], reasons[0]
 
 
+#: The shallower regrowth tried when a blob runs on (a marker touching a darker thing of its hue).
+RUN_ON_RETRY = (0.9, 0.6)
 COARSE_MIN_PIXELS = 400 * 400  # windows larger than this are searched coarse-to-fine
 
 
@@ -569,7 +590,8 @@ def windowed_search(det: Detector, hints, markers, search, observe) -> dict[str,
     Parameters
     ----------
     det : Detector
-        With ``image_size``, ``camera``, ``diameter_px`` and ``_spec`` (name -> MarkerSpec).
+        With ``image_size``, ``camera``, ``diameters`` (name -> (min, max) px) and ``_spec``
+        (name -> MarkerSpec).
     hints, markers
         As `Detector.detect` takes them.
     search : callable
@@ -582,7 +604,7 @@ def windowed_search(det: Detector, hints, markers, search, observe) -> dict[str,
     for name in _requested(det, markers):
         spec = det._spec[name]
         win, why = search_window((hints or {}).get(name), det.image_size, det.camera,
-                                 pad=det.diameter_px[1] / 2)
+                                 pad=det.diameters[name][1] / 2)
         if win is None:
             out[name] = MarkerObservation.miss(name, why)
             continue
@@ -605,22 +627,19 @@ def drop_out_of_view(cands, why, camera):
     return kept, why
 
 
-def _check_diameter(diameter_px, image_size, min_diameter_px=None, max_diameter_px=None):
-    """The ``(min, max)`` diameter range from the options (flat ones for pipeline specs)."""
-    if diameter_px is None:
-        lo, hi = default_diameter_px(image_size)
-    else:
-        try:
-            lo, hi = (float(x) for x in diameter_px)
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"diameter_px must be (min, max) in pixels, got {diameter_px!r}") from None
-    lo = float(min_diameter_px) if min_diameter_px is not None else lo
-    hi = float(max_diameter_px) if max_diameter_px is not None else hi
-    if not 0 < lo < hi:
-        raise ValueError(f"marker diameters must be (min, max) with 0 < min < max, got "
-                         f"({lo:g}, {hi:g}) px")
-    return (lo, hi)
+def within_size(cands: list[Candidate], why: str, diameter_px) -> tuple[list[Candidate], str]:
+    """Keep the candidates whose fitted diameter lies in one marker's `diameter_px`.
+
+    A search runs once per window and colour with the union of the markers'
+    ranges; each marker then keeps only the blobs of its own size.
+    """
+    lo, hi = diameter_px
+    kept = [c for c in cands if lo <= 2 * c.radius <= hi]
+    if kept or not cands:
+        return kept, why
+    d = [2 * c.radius for c in cands]
+    return [], (f"{REJECTED_SIZE}: {len(cands)} blob(s) {min(d):.0f}-{max(d):.0f} px across, "
+                f"outside its {lo:.0f}-{hi:.0f} px")
 
 
 def _requested(det: Detector, markers):

@@ -27,6 +27,7 @@ from ..pipeline.spec import PipelineSpec
 from ..rerun_log.frames import ReplayLogger
 from ..session.calibration_files import plane_rms_problem
 from ..session.session import Session
+from ..tune.sanity import for_session as colour_sanity
 from .selection import FrameRange
 
 
@@ -73,6 +74,8 @@ class ReplayJobResult:
     specs : list of PipelineSpec
     tol_mm : list of float
         The geometric gate each pipeline used (`Pipeline.tol`).
+    colour : list of str
+        Colour sanity findings over the processed frames (`tune.sanity`).
     """
 
     result: ReplayResult
@@ -85,6 +88,7 @@ class ReplayJobResult:
     warnings: list[str] = field(default_factory=list)
     specs: list[PipelineSpec] = field(default_factory=list)
     tol_mm: list[float] = field(default_factory=list)
+    colour: list[str] = field(default_factory=list)
 
     @property
     def processed(self) -> int:
@@ -204,6 +208,9 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
             written[0] += len(estimates)
 
         consumers.append(write)
+    sanity = colour_sanity(session)
+    if sanity is not None:
+        consumers.append(sanity.consume)
     t0 = time.perf_counter()
     try:
         result = replay(session, pipes, start=frames.start, stop=frames.stop, step=frames.step,
@@ -224,4 +231,5 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
         writer.close()
     return ReplayJobResult(result, report_rows(result, label=label), frames, elapsed,
                            None if export is None else Path(export), written[0], replaced, warnings,
-                           list(specs), [p.tol for p in pipes])
+                           list(specs), [p.tol for p in pipes],
+                           sanity.lines() if sanity is not None else [])

@@ -107,6 +107,7 @@ def summary_lines(job: ReplayJobResult, *, table: bool = True) -> list[tuple[str
         if (not far and causes.get(REJECTED_GEOMETRY, 0) >= max(2, 0.2 * r.summary.frames)
                 and i < len(job.specs)):
             out.append((WARN, geometry_hint(job.specs[i], job.tol_mm[i])))
+    out.extend((WARN, f"warning: {line}") for line in job.colour)
     if job.stopped:
         last = job.last_frame
         upto = f"up to frame {last}" if last is not None else "before the first frame"
