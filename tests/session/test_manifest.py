@@ -60,6 +60,16 @@ def test_whole_number_floats_are_hsv(tmp_path):
     assert m.marker("base").hsv_ranges[0][0] == (40, 70, 50)
 
 
+def test_joint_limits_in_degrees_and_radians(tmp_path):
+    text = CONTRACT_MANIFEST.replace(
+        "link_lengths_mm = [350.0, 260.0]",
+        "link_lengths_mm = [350.0, 260.0]\njoint_limits_deg = [[-120, 120.5], [-150, 0]]")
+    m = load_manifest(_write(tmp_path, text))
+    assert m.joint_limits_deg == ((-120.0, 120.5), (-150.0, 0.0))
+    np.testing.assert_allclose(m.joint_limits, np.radians([[-120, 120.5], [-150, 0]]))
+    assert load_manifest(_write(tmp_path, CONTRACT_MANIFEST)).joint_limits is None
+
+
 def test_equal_manifests_compare(tmp_path):
     a = load_manifest(_write(tmp_path, CONTRACT_MANIFEST))
     b = load_manifest(tmp_path)
@@ -109,6 +119,18 @@ BAD = {
     "board_to_world scale": ("[[1.0, 0.0, -120.0], [0.0, -1.0, 300.0]]",
                              "[[25.4, 0.0, -120.0], [0.0, -25.4, 300.0]]",
                              ["[calibration.plane]", "board_to_world", "rotation"]),
+    "limits not pairs": ("link_lengths_mm = [350.0, 260.0]",
+                         "link_lengths_mm = [350.0, 260.0]\njoint_limits_deg = [-90, 90]",
+                         ["[arm]", "joint_limits_deg", "joint 1"]),
+    "limits one joint": ("link_lengths_mm = [350.0, 260.0]",
+                         "link_lengths_mm = [350.0, 260.0]\njoint_limits_deg = [[-90, 90]]",
+                         ["[arm]", "joint_limits_deg", "[[lo1, hi1], [lo2, hi2]]"]),
+    "limits reversed": ("link_lengths_mm = [350.0, 260.0]",
+                        "link_lengths_mm = [350.0, 260.0]\njoint_limits_deg = [[-90, 90], [10, -10]]",
+                        ["[arm]", "joint 2", "lo < hi", "[10, -10]"]),
+    "limits beyond 180": ("link_lengths_mm = [350.0, 260.0]",
+                          "link_lengths_mm = [350.0, 260.0]\njoint_limits_deg = [[-200, 90], [-1, 1]]",
+                          ["[arm]", "joint 1", "-180"]),
     "empty video": ("[arm]", '[frames]\nvideo = ""\n[arm]', ["[frames]", "video"]),
     "description": ('description = ""', "description = 3", ["[session]", "description"]),
 }

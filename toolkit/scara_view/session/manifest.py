@@ -94,6 +94,15 @@ class Manifest:
     intrinsics_target: TargetSpec | None = None
     plane_target: TargetSpec | None = None
     raw: dict | None = None
+    #: ``[arm] joint_limits_deg``: ``((lo1, hi1), (lo2, hi2))`` in degrees, or None (no limits).
+    joint_limits_deg: tuple[tuple[float, float], tuple[float, float]] | None = None
+
+    @property
+    def joint_limits(self) -> np.ndarray | None:
+        """``joint_limits_deg`` in radians, ``(2, 2)`` rows ``[lo, hi]``, or None."""
+        if self.joint_limits_deg is None:
+            return None
+        return np.radians(np.asarray(self.joint_limits_deg, dtype=np.float64))
 
     @property
     def root(self) -> Path:
@@ -137,6 +146,26 @@ def _pair(path, v, key, where, *, integer=False, positive=True):
         kind += "integers" if integer else "numbers"
         raise SessionError(path, f"'{key}' must be a list of two {kind}, got {v!r}", where)
     return (int(v[0]), int(v[1])) if integer else (float(v[0]), float(v[1]))
+
+
+def _joint_limits(path, v):
+    """``[[lo1, hi1], [lo2, hi2]]`` degrees: each joint's range, ``-180 <= lo < hi <= 180``."""
+    where = "[arm]"
+    msg = "'joint_limits_deg' must be [[lo1, hi1], [lo2, hi2]] in degrees"
+    if not (isinstance(v, list) and len(v) == 2):
+        raise SessionError(path, msg + f", got {v!r}", where)
+    out = []
+    for j, pair in enumerate(v, start=1):
+        ok = isinstance(pair, list) and len(pair) == 2 and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and np.isfinite(x) for x in pair)
+        if not ok:
+            raise SessionError(path, msg + f"; joint {j} is {pair!r}", where)
+        lo, hi = float(pair[0]), float(pair[1])
+        if not (-180.0 <= lo < hi <= 180.0):
+            raise SessionError(path, f"'joint_limits_deg' of joint {j} must satisfy "
+                               f"-180 <= lo < hi <= 180, got [{lo:g}, {hi:g}]", where)
+        out.append((lo, hi))
+    return tuple(out)
 
 
 def _hsv_ranges(path, v, where):
@@ -292,6 +321,9 @@ def load_manifest(path) -> Manifest:
         cpr = _pair(path, arm["counts_per_rev"], "counts_per_rev", "[arm]")
     if "zero_counts" in arm:
         zero = _pair(path, arm["zero_counts"], "zero_counts", "[arm]", positive=False)
+    limits = None
+    if "joint_limits_deg" in arm:
+        limits = _joint_limits(path, arm["joint_limits_deg"])
 
     mlist = raw.get("markers")
     if not isinstance(mlist, list) or not mlist:
@@ -360,4 +392,5 @@ def load_manifest(path) -> Manifest:
         intrinsics_target=intr,
         plane_target=plane,
         raw=raw,
+        joint_limits_deg=limits,
     )
