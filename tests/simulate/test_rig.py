@@ -41,3 +41,23 @@ def test_intrinsics_scale_with_image_width():
     assert b.K[0, 0] == pytest.approx(a.K[0, 0] / 4)
     with pytest.raises(ValueError, match="fisheye, pinhole"):
         camera_model("orthographic")
+
+
+@pytest.mark.parametrize("fov", [120.0, 165.0])
+def test_wide_fisheye_sees_its_field_of_view(fov):
+    cam = camera_model("fisheye", (640, 480), fov_deg=fov)
+    # The left and right image edges (through the principal point's row) are fov/2 off axis.
+    cy = cam.K[1, 2]
+    xy = cam.pixel_to_normalized(np.array([[-0.5, cy], [cam.width - 0.5, cy]]))
+    theta = np.degrees(np.arctan(np.hypot(xy[:, 0], xy[:, 1])))
+    np.testing.assert_allclose(theta.mean(), fov / 2, atol=0.6)
+    if fov > 150:
+        # Joint 1 at +-90 deg: the whole arm stays in view (the default lens loses it).
+        rig = Rig()
+        for j1 in (-90, 90):
+            ok = project_valid(cam, rig.to_camera(rig.marker_positions(np.deg2rad(j1), 0.0)))[1]
+            assert ok.all(), j1
+    with pytest.raises(ValueError, match="fisheye"):
+        camera_model("pinhole", (640, 480), fov_deg=fov)
+    with pytest.raises(ValueError, match="60-178"):
+        camera_model("fisheye", (640, 480), fov_deg=190)

@@ -42,3 +42,14 @@ def test_motion_passes_through_the_frames_and_encoders_interpolate_back():
     ang = counts * 2 * np.pi / 2000
     interp = np.stack([np.interp(t, te, ang[:, j]) for j in range(2)], 1)
     assert np.abs(interp - q).max() < np.deg2rad(0.25)
+
+
+def test_wander_jump_and_range_are_options():
+    q = experiment_poses("wander", 300, np.random.default_rng(2), max_jump_deg=5.0,
+                         joint_range_deg=(40.0, 20.0))
+    assert np.abs(np.diff(q, axis=0)).max() <= np.deg2rad(5) + 1e-12
+    assert np.abs(q[:, 0]).max() <= np.deg2rad(40) + 1e-12
+    assert np.abs(q[:, 1]).max() <= np.deg2rad(20) + 1e-12
+    assert np.abs(q[:, 1]).max() > np.deg2rad(15)  # it does reach towards the limit
+    with pytest.raises(ValueError, match="joint range"):
+        experiment_poses("wander", 5, joint_range_deg=(0.0, 10.0))

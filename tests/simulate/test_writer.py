@@ -9,7 +9,7 @@ from scara_view.geometry import joint_angles
 from scara_view.session import Session
 from scara_view.session.calibration_files import read_camera, read_plane
 from scara_view.simulate import write_session
-from scara_view.simulate.rig import Rig
+from scara_view.simulate.rig import Rig, camera_model
 
 
 def read_truth(root):
@@ -122,6 +122,18 @@ def test_plane_offset_and_chessboard(tmp_path):
     H = read_plane(out / "truth" / "plane.yaml").world_to_normalized
     H0 = Rig().world_to_normalized(0.0)
     np.testing.assert_allclose(H / H[2, 2], H0 / H0[2, 2], atol=1e-9)
+
+
+def test_wide_lens_and_long_exposure(tmp_path):
+    out = write_session(tmp_path / "w", experiment="wander", n_frames=3, size=(160, 120),
+                        n_intrinsics=0, fov_deg=165.0, exposure_ms=200.0, joint_range_deg=(30, 30),
+                        max_jump_deg=10.0)
+    cam = read_camera(out / "truth" / "camera.yaml")
+    assert cam.K[0, 0] < 0.6 * camera_model("fisheye", (160, 120)).K[0, 0]  # far wider
+    s = Session(out)
+    assert "165-degree fisheye" in s.manifest.description and "200 ms" in s.manifest.description
+    truth = np.genfromtxt(out / "truth" / "frames.csv", delimiter=",", names=True)
+    assert np.abs(np.degrees(truth["joint1"])).max() <= 30 + 1e-6
 
 
 def test_bad_input_says_what_is_valid(tmp_path):

@@ -19,6 +19,16 @@ def _size(ctx, param, value):
     return w, h
 
 
+def _pair(ctx, param, value):
+    try:
+        a, b = (float(v) for v in value.split(","))
+    except ValueError:
+        raise click.BadParameter(f"{value!r} is not two numbers DEG1,DEG2, e.g. 50,60") from None
+    if not (a > 0 and b > 0):
+        raise click.BadParameter(f"{value!r}: both limits must be positive degrees")
+    return a, b
+
+
 @click.command("simulate")
 @click.argument("out", type=click.Path(file_okay=False))
 @click.option("--experiment", "-e", type=click.Choice(["i", "ii", "iii", "wander"]), default="i",
@@ -50,17 +60,33 @@ def _size(ctx, param, value):
               show_default=True, help="Frame image format (JPEG quality 90).")
 @click.option("--photo-format", type=click.Choice(["png", "jpg"]), default="png", show_default=True,
               help="Calibration photo format (JPEG quality 95: smaller, as a camera writes them).")
+@click.option("--fov", "fov_deg", type=click.FloatRange(60, 178), default=None, metavar="DEG",
+              help="A wide fisheye of this horizontal field of view in degrees (e.g. 165); "
+              "default the rig's own lens, about 92.")
+@click.option("--exposure", "exposure_ms", type=click.FloatRange(0, 1000), default=50.0,
+              show_default=True, metavar="MS",
+              help="Exposure time in ms: the arm's motion during it blurs the markers.")
+@click.option("--max-jump", "max_jump_deg", type=click.FloatRange(0, 90, min_open=True),
+              default=15.0, show_default=True, metavar="DEG",
+              help="wander: the largest step of each joint between frames.")
+@click.option("--joint-range", "joint_range", default="100,150", show_default=True,
+              metavar="DEG1,DEG2", callback=_pair,
+              help="wander: joint 1 stays within +-DEG1, joint 2 within +-DEG2 "
+              "(e.g. 50,60 keeps the arm in the default lens's view).")
 @click.option("--name", default=None, help="Session name (default sim-<experiment>).")
 @click.option("--force", is_flag=True, help="Overwrite the session files in a non-empty OUT.")
 @friendly_errors
 def simulate(out, experiment, n_frames, size, seed, lens, fps, distractors, plane_offset,
-             plane_target, calibration, intrinsics_photos, image_format, photo_format, name, force):
+             plane_target, calibration, intrinsics_photos, image_format, photo_format, fov_deg,
+             exposure_ms, max_jump_deg, joint_range, name, force):
     """Render a session of the paper's SCARA rig into OUT, with the truth in OUT/truth/.
 
     \b
     Examples:
       scara-view simulate /tmp/exp-i --experiment i --frames 40
       scara-view simulate /tmp/wander -e wander --size 960x720 --distractors --calibration truth
+      scara-view simulate /tmp/jumps -e wander --joint-range 50,60 --exposure 150 --distractors
+      scara-view simulate /tmp/wide -e i --fov 165
     """
     from ..simulate.writer import write_session
 
@@ -69,7 +95,8 @@ def simulate(out, experiment, n_frames, size, seed, lens, fps, distractors, plan
         out, experiment=experiment, n_frames=n_frames, size=size, seed=seed, lens=lens, fps=fps,
         distractors=distractors, plane_offset_mm=plane_offset, plane_target_kind=plane_target,
         calibration=calibration, image_format=image_format, photo_format=photo_format,
-        n_intrinsics=intrinsics_photos,
+        n_intrinsics=intrinsics_photos, fov_deg=fov_deg, exposure_ms=exposure_ms,
+        max_jump_deg=max_jump_deg, joint_range_deg=joint_range,
         name=name, force=force, progress=lambda msg: click.echo(msg, err=True),
     )
     click.echo(f"session {path}: {n_frames} frames in {time.perf_counter() - t0:.1f} s")

@@ -43,6 +43,9 @@ _FISHEYE = {
     "pp_offset": (6.5, -4.0),
     "D": (0.021, -0.0068, 0.0021, -0.00042),
 }
+# A wide fisheye (``fov_deg``): close to equidistant, ``theta_d`` a little
+# below ``theta`` towards the edge, monotonic out to 90 degrees.
+_WIDE_FISHEYE_D = (-0.015, 0.002, -0.0004, 0.0)
 _PINHOLE = {
     # A moderate-wide lens with barrel distortion (Brown-Conrady k1 k2 p1 p2 k3).
     "f": 1230.0,
@@ -51,7 +54,8 @@ _PINHOLE = {
 }
 
 
-def camera_model(lens: str = "fisheye", size=(1920, 1440)) -> CameraModel:
+def camera_model(lens: str = "fisheye", size=(1920, 1440), fov_deg: float | None = None
+                 ) -> CameraModel:
     """The rig's true intrinsics for a lens model and an image size.
 
     Parameters
@@ -62,6 +66,14 @@ def camera_model(lens: str = "fisheye", size=(1920, 1440)) -> CameraModel:
     size : (int, int)
         ``(width, height)``. The focal length scales with the width (the
         same lens on a binned sensor), the principal point sits near the centre.
+    fov_deg : float, optional
+        Fisheye only: a wide lens whose horizontal field of view is
+        `fov_deg` (the left and right image edges are ``fov_deg / 2`` off
+        axis), between 60 and 178 degrees. Its coefficients are
+        ``_WIDE_FISHEYE_D`` (nearly equidistant, ``theta_d ~ theta``); the
+        focal length follows from the field of view. Beyond 90 degrees off
+        axis (the corners of a lens wider than about 140 degrees) the image is
+        black. Default: the rig's own lens (about 92 degrees).
 
     Returns
     -------
@@ -75,10 +87,21 @@ def camera_model(lens: str = "fisheye", size=(1920, 1440)) -> CameraModel:
     p = _FISHEYE if lens == "fisheye" else _PINHOLE
     s = w / _REF_WIDTH
     f = p["f"] * s
+    D = p["D"]
+    if fov_deg is not None:
+        if lens != "fisheye":
+            raise ValueError("a field of view applies to the fisheye lens only")
+        if not 60.0 <= float(fov_deg) <= 178.0:
+            raise ValueError(f"field of view must be 60-178 degrees, got {fov_deg}")
+        D = _WIDE_FISHEYE_D
+        half = np.deg2rad(float(fov_deg) / 2)
+        t2 = half * half
+        theta_d = half * (1 + t2 * (D[0] + t2 * (D[1] + t2 * (D[2] + t2 * D[3]))))
+        f = (w / 2) / theta_d
     cx = (w - 1) / 2 + p["pp_offset"][0] * s
     cy = (h - 1) / 2 + p["pp_offset"][1] * s
     K = np.array([[f, 0.0, cx], [0.0, f * 1.0004, cy], [0.0, 0.0, 1.0]])
-    return CameraModel(lens, K, np.array(p["D"], dtype=np.float64), (w, h))
+    return CameraModel(lens, K, np.array(D, dtype=np.float64), (w, h))
 
 
 @dataclass(frozen=True)

@@ -71,7 +71,11 @@ class Scene:
     seed : int
         Seeds the table texture.
     exposure_s : float
-        Exposure time (motion blur).
+        Exposure time (motion blur). The exposure is sampled at one pose per
+        pixel of marker motion, at most `max_subframes` (odd).
+    max_subframes : int
+        Cap on the poses averaged for motion blur (9 by default; a long
+        exposure of a fast arm needs more to look smooth rather than ghosted).
     sensor : dict
         Keyword arguments for `sensor.expose` (blur_px, read_noise, ...).
 
@@ -90,6 +94,7 @@ class Scene:
     distractors: tuple = ()
     seed: int = 0
     exposure_s: float = 0.05
+    max_subframes: int = 9
     sensor: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -214,7 +219,7 @@ class Scene:
         truth = self._truth(q, canvas)
 
         motion = self._pixel_motion(q, rates, self.exposure_s)
-        n_sub = int(min(9, max(1, np.ceil(motion / 1.0) + 1)))
+        n_sub = int(min(self.max_subframes, max(1, np.ceil(motion / 1.0) + 1)))
         n_sub += (n_sub + 1) % 2  # odd: the middle sample is the pose at t
         truth["blur_px"] = motion
         if n_sub > 1:

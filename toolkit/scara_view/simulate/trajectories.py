@@ -6,7 +6,8 @@ Experiments (paper Sec. V; angles in degrees):
 * ``ii``: joint 2 ``0 -> +90 -> -90 -> 0``, joint 1 at 0;
 * ``iii``: as ``ii`` with joint 1 at -45;
 * ``wander``: both joints random-walk with jumps of up to 15 degrees between
-  frames (seeded), joint 1 within +-100, joint 2 within +-150.
+  frames (seeded), joint 1 within +-100, joint 2 within +-150 (both
+  adjustable: ``max_jump_deg``, ``joint_range_deg``).
 
 Frames are seconds apart. The arm moves continuously: `Motion` is a
 shape-preserving cubic (PCHIP) through the frame poses at the frame times, so
@@ -35,7 +36,13 @@ def _sweep(waypoints_deg, n: int) -> np.ndarray:
     return np.interp(s, cum, w) * _D
 
 
-def experiment_poses(experiment: str, n_frames: int, rng: np.random.Generator | None = None):
+WANDER_MAX_JUMP_DEG = 15.0
+WANDER_RANGE_DEG = (100.0, 150.0)
+
+
+def experiment_poses(experiment: str, n_frames: int, rng: np.random.Generator | None = None,
+                     max_jump_deg: float = WANDER_MAX_JUMP_DEG,
+                     joint_range_deg=WANDER_RANGE_DEG):
     """Joint angles ``(n_frames, 2)`` (radians) of an experiment's frames.
 
     Parameters
@@ -44,6 +51,14 @@ def experiment_poses(experiment: str, n_frames: int, rng: np.random.Generator | 
     n_frames : int
     rng : numpy.random.Generator, optional
         For ``wander`` (default seed 0).
+    max_jump_deg : float
+        ``wander``: each joint moves by up to this much between frames
+        (uniform in ``[-max_jump_deg, max_jump_deg]``).
+    joint_range_deg : (float, float)
+        ``wander``: joint 1 stays within ``+-joint_range_deg[0]``, joint 2
+        within ``+-joint_range_deg[1]`` (reflected at the limits). A range
+        that keeps the markers in view (about ``(50, 60)`` for the default
+        lens) gives a session of jumps without out-of-view gaps.
     """
     if experiment not in EXPERIMENTS:
         raise ValueError(f"experiment {experiment!r} is not one of {', '.join(EXPERIMENTS)}")
@@ -60,9 +75,12 @@ def experiment_poses(experiment: str, n_frames: int, rng: np.random.Generator | 
         q[:, 1] = _sweep(sweep, n_frames)
     else:
         rng = rng if rng is not None else np.random.default_rng(0)
-        lim = np.array([100.0, 150.0]) * _D
+        lim = np.asarray(joint_range_deg, dtype=np.float64).reshape(2) * _D
+        if not (lim > 0).all() or not 0 < max_jump_deg <= 90:
+            raise ValueError(f"wander needs a positive joint range and a jump of 0-90 degrees, got "
+                             f"range {joint_range_deg} and jump {max_jump_deg}")
         for k in range(1, n_frames):
-            step = rng.uniform(-15.0, 15.0, 2) * _D
+            step = rng.uniform(-max_jump_deg, max_jump_deg, 2) * _D
             if rng.random() < 0.15:
                 step *= 0.1  # the arm pauses now and then
             nxt = q[k - 1] + step

@@ -36,7 +36,14 @@ from . import boards
 from .distractors import place_distractors
 from .rig import Rig, camera_model
 from .scene import MARKERS, Scene
-from .trajectories import Motion, encoder_samples, experiment_poses, frame_times
+from .trajectories import (
+    WANDER_MAX_JUMP_DEG,
+    WANDER_RANGE_DEG,
+    Motion,
+    encoder_samples,
+    experiment_poses,
+    frame_times,
+)
 
 #: HSV ranges written to the manifest; `tests/simulate` checks they hold the rendered paint.
 HSV_RANGES = {
@@ -202,7 +209,9 @@ def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 14
                   image_format: str = "jpg", n_intrinsics: int = 14, name: str | None = None,
                   force: bool = False, rig: Rig | None = None,
                   progress: Callable[[str], None] | None = None,
-                  photo_format: str = "png") -> Path:
+                  photo_format: str = "png", fov_deg: float | None = None,
+                  exposure_ms: float = 50.0, max_jump_deg: float = WANDER_MAX_JUMP_DEG,
+                  joint_range_deg=WANDER_RANGE_DEG) -> Path:
     """Render a session of the rig and write it as a session folder.
 
     Parameters
@@ -238,6 +247,14 @@ def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 14
         Called with a one-line message as the work proceeds.
     photo_format : {'png', 'jpg'}
         Format of the calibration photos (JPEG at quality 95).
+    fov_deg : float, optional
+        Fisheye only: a wide lens of this horizontal field of view
+        (`rig.camera_model`); default the rig's own (about 92 degrees).
+    exposure_ms : float
+        Exposure time: the arm's motion during it is the motion blur.
+    max_jump_deg, joint_range_deg
+        ``wander`` only: the largest step between frames and the joint
+        limits (`trajectories.experiment_poses`).
 
     Returns
     -------
@@ -263,13 +280,19 @@ def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 14
         from dataclasses import replace
 
         rig = replace(rig, table_z_mm=-plane_offset_mm - 1.0)
-    camera = camera_model(lens, size)  # validates lens and size before touching `out`
+    if not (np.isfinite(exposure_ms) and 0 <= exposure_ms <= 1000):
+        raise ValueError(f"exposure must be 0-1000 ms, got {exposure_ms}")
+    camera = camera_model(lens, size, fov_deg)  # validates lens and size before touching `out`
     plane = plane_target(plane_target_kind, plane_offset_mm)
     _prepare(out, force)
     say = progress or (lambda msg: None)
 
-    scene = Scene(rig=rig, camera=camera, seed=seed)
-    poses = experiment_poses(experiment, n_frames, np.random.default_rng([seed, 1]))
+    exposure_s = float(exposure_ms) / 1000.0
+    # One pose per pixel of motion up to 9 at the default 50 ms; longer exposures get more.
+    n_sub = int(np.clip(np.ceil(9 * exposure_s / 0.05), 9, 31)) | 1
+    scene = Scene(rig=rig, camera=camera, seed=seed, exposure_s=exposure_s, max_subframes=n_sub)
+    poses = experiment_poses(experiment, n_frames, np.random.default_rng([seed, 1]),
+                             max_jump_deg=max_jump_deg, joint_range_deg=joint_range_deg)
     times = frame_times(n_frames, fps, np.random.default_rng([seed, 2]))
     motion = Motion(times, poses)
     if distractors:
@@ -345,8 +368,10 @@ def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 14
         shutil.copy(tdir / "camera.yaml", out / "calibration" / "camera.yaml")
         shutil.copy(tdir / "plane.yaml", out / "calibration" / "plane.yaml")
 
+    lens_text = f"{lens} lens" if fov_deg is None else f"{fov_deg:g}-degree {lens} lens"
     desc = (f"simulated experiment {experiment}: {n_frames} frames {camera.width}x{camera.height}, "
-            f"{lens} lens, seed {seed}" + (", distractors" if distractors else ""))
+            f"{lens_text}, seed {seed}" + (", distractors" if distractors else "")
+            + (f", {exposure_ms:g} ms exposure" if exposure_ms != 50.0 else ""))
     text = manifest_text(name or f"sim-{experiment}", desc, lens, fps, rig, INTRINSICS_TARGET,
                          plane, calib["plane_extra"])
     (out / "session.toml").write_text(text, encoding="utf-8")
