@@ -200,9 +200,9 @@ def fit_circle_consensus(points, tol: float = 0.5, n_random: int = 40, seed: int
     return c, r, rms, kept
 
 
-def limb_points(image: np.ndarray, centre, radius: float, n_rays: int = 48,
+def limb_points(image: np.ndarray, centre, radius, n_rays: int = 48,
                 band: float | None = None, step: float = 0.5, min_contrast: float = 12.0,
-                edge: str = "gradient") -> np.ndarray:
+                edge: str = "gradient", directions=None, return_index: bool = False):
     """Sub-pixel points on a round blob's edge, from the image colours.
 
     Along each of `n_rays` rays from `centre`, the colour profile ``p(r)`` is
@@ -239,23 +239,32 @@ def limb_points(image: np.ndarray, centre, radius: float, n_rays: int = 48,
         The raw frame (BGR); `centre` is in its pixel coordinates.
     centre : (2,) array_like
         Rough centre ``(u, v)``.
-    radius : float
-        Rough radius in pixels (within about ``band`` of the truth).
+    radius : float or (n_rays,) array_like
+        Rough radius in pixels (within about ``band`` of the truth), or one
+        per ray: where each ray is expected to cross the edge, for an outline
+        that is not a circle (`silhouette.cone_outline`).
     n_rays : int
-        Rays, evenly spaced in angle.
+        Rays, evenly spaced in angle (ignored with `directions`).
     band : float, optional
-        Default ``clip(radius / 5, 1.5, 4)`` pixels.
+        Default ``clip(radius / 5, 1.5, 4)`` pixels (the smallest radius).
     step : float
         Sample spacing along a ray, pixels.
     min_contrast : float
         Smallest ``|M - B|`` in grey levels for a ray to count.
     edge : {'gradient', 'distance', 'mix'}
         Edge criterion (above).
+    directions : (n, 2) array_like, optional
+        Unit directions of the rays from `centre`; default `n_rays` evenly
+        spaced ones.
+    return_index : bool
+        Also return the index of the ray each point lies on.
 
     Returns
     -------
     (K, 2) ndarray
         Edge points ``(u, v)``, K <= n_rays.
+    (K,) int ndarray
+        With `return_index`: their rays.
     """
     import cv2
 
@@ -264,30 +273,37 @@ def limb_points(image: np.ndarray, centre, radius: float, n_rays: int = 48,
         img = img[..., None]
     h, w = img.shape[:2]
     c = np.asarray(centre, dtype=np.float64).ravel()
+    if directions is None:
+        theta = np.arange(n_rays) * (2 * np.pi / n_rays)
+        dirs = np.column_stack([np.cos(theta), np.sin(theta)])
+    else:
+        dirs = np.asarray(directions, dtype=np.float64).reshape(-1, 2)
+        n_rays = len(dirs)
+    radii = np.broadcast_to(np.asarray(radius, dtype=np.float64), (n_rays,))
     if band is None:
-        band = float(np.clip(radius / 5.0, 1.5, 4.0))
+        band = float(np.clip(radii.min() / 5.0, 1.5, 4.0))
     reach = 2.0 * band
-    r = np.arange(max(radius - reach, 0.0), radius + reach + 1e-9, step)
-    theta = np.arange(n_rays) * (2 * np.pi / n_rays)
-    dirs = np.column_stack([np.cos(theta), np.sin(theta)])
-    u = c[0] + dirs[:, 0:1] * r[None, :]
-    v = c[1] + dirs[:, 1:2] * r[None, :]
+    # Offsets from each ray's expected edge; a ray never crosses the centre.
+    off = np.arange(-reach, reach + 1e-9, step)
+    r = np.maximum(radii[:, None] + off[None, :], 0.0)
+    u = c[0] + dirs[:, 0:1] * r
+    v = c[1] + dirs[:, 1:2] * r
     inside_img = ((u >= 0) & (u <= w - 1) & (v >= 0) & (v <= h - 1)).all(axis=1)
     prof = cv2.remap(img, u.astype(np.float32), v.astype(np.float32), cv2.INTER_LINEAR,
                      borderMode=cv2.BORDER_REPLICATE).astype(np.float64)
-    prof = prof.reshape(n_rays, len(r), -1)
-    inner = (r >= radius - reach) & (r <= radius - band)
-    outer = (r >= radius + band) & (r <= radius + reach)
+    prof = prof.reshape(n_rays, len(off), -1)
+    inner = (off >= -reach) & (off <= -band)
+    outer = (off >= band) & (off <= reach)
     if not inner.any() or not outer.any():
-        return np.empty((0, 2))
-    M = _linear_extrapolation(r, prof, inner)   # (n_rays, len(r), C)
-    B = _linear_extrapolation(r, prof, outer)
+        return (np.empty((0, 2)), np.empty(0, int)) if return_index else np.empty((0, 2))
+    M = _linear_extrapolation(off, prof, inner)   # (n_rays, len(off), C)
+    B = _linear_extrapolation(off, prof, outer)
     d = M - B
     dd = (d * d).sum(axis=2)
-    at_edge = int(np.clip(np.searchsorted(r, radius), 0, len(r) - 1))
-    ok = inside_img & (np.sqrt(dd[:, at_edge]) >= min_contrast)
+    at_edge = int(np.clip(np.searchsorted(off, 0.0), 0, len(off) - 1))
+    ok = inside_img & (np.sqrt(dd[:, at_edge]) >= min_contrast) & (radii > reach)
     rows = np.arange(n_rays)
-    mid = (r >= radius - band) & (r <= radius + band)
+    mid = (off >= -band) & (off <= band)
     if edge in ("gradient", "distance"):
         if edge == "distance":
             # Colour distance from the marker's own colour.
@@ -298,28 +314,28 @@ def limb_points(image: np.ndarray, centre, radius: float, n_rays: int = 48,
                 np.maximum(dd[:, at_edge:at_edge + 1], 1e-9))
         g = np.gradient(e, step, axis=1)
         g[:, ~mid] = -np.inf
-        k = np.clip(np.argmax(g, axis=1), 1, len(r) - 2)
+        k = np.clip(np.argmax(g, axis=1), 1, len(off) - 2)
         g0, g1, g2 = g[rows, k - 1], g[rows, k], g[rows, k + 1]
         g0 = np.where(np.isfinite(g0), g0, g1)
         g2 = np.where(np.isfinite(g2), g2, g1)
         den = g0 - 2 * g1 + g2
-        off = np.where(den < 0, 0.5 * (g0 - g2) / np.where(den < 0, den, -1.0), 0.0)
-        re = r[k] + np.clip(off, -1.0, 1.0) * step
+        sub = np.where(den < 0, 0.5 * (g0 - g2) / np.where(den < 0, den, -1.0), 0.0)
+        re = radii + off[k] + np.clip(sub, -1.0, 1.0) * step
         ok &= g1 > 0
     else:
         a = ((prof - B) * d).sum(axis=2) / np.maximum(dd, 1e-9)
         # The last sample from the inside where a >= 1/2, followed by one below.
         above = a >= 0.5
         cross = above[:, :-1] & ~above[:, 1:]
-        cross &= ((r[:-1] >= radius - band) & (r[1:] <= radius + band))[None, :]
+        cross &= ((off[:-1] >= -band) & (off[1:] <= band))[None, :]
         # A clean edge crosses once within the band.
         ok &= cross.any(axis=1) & (cross.sum(axis=1) == 1)
         k = np.argmax(cross, axis=1)
         a0, a1 = a[rows, k], a[rows, k + 1]
         t = np.clip((a0 - 0.5) / np.maximum(a0 - a1, 1e-9), 0.0, 1.0)
-        re = r[k] + t * step
+        re = radii + off[k] + t * step
     pts = c[None, :] + dirs * re[:, None]
-    return pts[ok]
+    return (pts[ok], np.flatnonzero(ok)) if return_index else pts[ok]
 
 
 def _linear_extrapolation(r, prof, sel):

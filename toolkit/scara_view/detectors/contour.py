@@ -34,7 +34,14 @@ Centre (``centre`` option)
     against a dark object) and, when the camera is known, takes the sphere's
     centre through the lens model (`circle.sphere_centre_pixel`). No
     threshold is involved, so it is not pulled towards the lit side of a
-    shaded sphere or by JPEG's blurred chroma. Measured (``tests/detectors``,
+    shaded sphere or by JPEG's blurred chroma. When the camera is known,
+    the circle is replaced by the sphere's silhouette as the lens projects it
+    (`silhouette.fit_sphere_silhouette`: the cone of rays tangent to the
+    sphere, fitted by consensus to the edge points' rays), and the blob's
+    roundness is judged on the tangent plane of its ray
+    (`silhouette.gnomonic`), where a sphere is round at any field angle: at
+    70-80 degrees off axis in a 165-degree fisheye the circle fit's centre is
+    1.5-10 px off, the cone fit's within 0.2 px. Measured (``tests/detectors``,
     ``benchmarks/bench_detectors.py``): mean 0.04-0.07 px, max 0.1-0.2 px on
     rendered shaded spheres; mean 0.08, max 0.17 px on the simulator's
     1920x1440 fisheye frames.
@@ -75,6 +82,7 @@ from .base import (
 )
 from .circle import fit_circle_consensus, fit_circle_robust, limb_points, sphere_centre_pixel
 from .colour import Window, hsv_mask, hysteresis_mask, search_window, to_hsv
+from .silhouette import fit_sphere_silhouette, gnomonic, rough_cone
 
 REFERENCE_SIZE = (1920, 1440)
 # At 1920x1440 with the project's fisheye, 25 mm spheres 300-900 mm away are
@@ -187,6 +195,29 @@ def refine_limb(image: np.ndarray, uv, radius: float, rounds: int = 1,
     return c, r, used
 
 
+def lens_circularity(camera, outline, axis) -> float:
+    """`circularity` of a blob's outline (raw pixels ``(N, 2)``) on the tangent plane of `axis`.
+
+    There a sphere's silhouette is round wherever it lies in the image
+    (`silhouette.gnomonic`), so the shape test does not turn away a marker
+    that the lens squeezed near the edge of a wide fisheye.
+    """
+    g = gnomonic(camera, outline, axis)
+    if not np.isfinite(g).all() or len(g) < 3:
+        return 0.0
+    pts = g.astype(np.float32).reshape(-1, 1, 2)
+    # The outline runs through boundary pixel centres: add back the half pixel
+    # `circularity`'s pixel-count area does (scaled to the tangent plane).
+    area = cv2.contourArea(pts) + 0.5 * cv2.arcLength(pts, True)
+    return circularity(pts, area)
+
+
+def lens_limb(image, camera, axis, half_angle):
+    """The sphere's silhouette fitted through the lens (`silhouette.fit_sphere_silhouette`),
+    or None when its edge is not found (then `refine_limb` takes over)."""
+    return fit_sphere_silhouette(image, camera, axis, half_angle)
+
+
 def clean_mask(mask: np.ndarray, open_px: int = 3, close_px: int = 5) -> np.ndarray:
     """Morphological opening then closing with elliptical kernels (sizes in pixels)."""
     if open_px >= 2:
@@ -261,7 +292,9 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
         (`Window.interior_edges`): a blob touching one continues outside the
         window, so it is not measured (its centre would be cut off).
     camera : CameraModel, optional
-        For ``limb``: take the centre through the lens model (`refine_limb`).
+        Judge roundness on the tangent plane of the blob's ray, and for
+        ``limb`` fit the sphere's silhouette through the lens
+        (`lens_limb`); without one, both are done in the image.
 
     Returns
     -------
@@ -308,7 +341,11 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
         if area > max_area:
             large += 1
             continue
-        circ = circularity(c, area)
+        cone = None
+        if camera is not None:
+            cone = rough_cone(camera, c.reshape(-1, 2).astype(np.float64) + off)
+        circ = (circularity(c, area) if cone is None
+                else lens_circularity(camera, c.reshape(-1, 2).astype(np.float64) + off, cone[0]))
         if circ < min_circularity:
             shape_rejects.append(circ)
             continue
@@ -316,7 +353,11 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
         uv, r = contour_centre(c, "ellipse" if centre == "limb" else centre)
         uv = uv + off
         if centre == "limb" and image is not None:
-            uv, r, _ = refine_limb(image, uv, r, camera=camera)
+            fit = None if cone is None else lens_limb(image, camera, *cone)
+            if fit is not None:
+                uv, r = fit["uv"], fit["radius_px"]
+            else:
+                uv, r, _ = refine_limb(image, uv, r, camera=camera)
         d = 2 * r
         if d < dmin:
             small += 1

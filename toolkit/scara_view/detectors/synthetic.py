@@ -17,6 +17,14 @@ threshold), as painted spheres under a lamp do. Edges are anti-aliased by
 supersampling each pixel ``supersample^2`` times.
 
 Distractors are flat-shaded ellipses (a leaf, a tomato) in marker colours.
+
+`LensSphere` is a sphere placed in the camera frame (millimetres) and seen
+through a lens model (`geometry.camera.CameraModel`): each sample's ray is
+the lens's inverse, and it hits the sphere where ``|d s - S| = rho``. Its
+image is the lens's picture of the cone of rays tangent to the sphere, not
+a disc, and its truth is the projection of its centre,
+``camera.rays_to_pixel(S)`` -- what a detector of sphere centres must
+report at any field angle.
 """
 
 from __future__ import annotations
@@ -51,6 +59,19 @@ class Blob:
     axes: tuple[float, float]
     bgr: tuple[int, int, int] = RED_BGR
     angle_deg: float = 0.0
+
+
+@dataclass(frozen=True)
+class LensSphere:
+    """A sphere in the camera frame: ``centre`` (X, Y, Z) mm, ``radius_mm``, albedo BGR."""
+
+    centre: tuple[float, float, float]
+    radius_mm: float
+    bgr: tuple[int, int, int] = GREEN_BGR
+
+    def truth_uv(self, camera) -> np.ndarray:
+        """The raw pixel of the sphere's centre."""
+        return camera.rays_to_pixel(np.asarray(self.centre, dtype=np.float64)[None])[0]
 
 
 def textured_background(size: tuple[int, int], seed: int = 0, mean_bgr=(105, 115, 120),
@@ -140,6 +161,57 @@ def draw_sphere(img: np.ndarray, sphere: Sphere, light=DEFAULT_LIGHT, ambient: f
     _composite(img, bounds, inside, colour)
 
 
+def draw_lens_sphere(img: np.ndarray, camera, sphere: LensSphere, light=DEFAULT_LIGHT,
+                     ambient: float = 0.3, specular: float = 0.6, shininess: float = 40.0,
+                     supersample: int = 4) -> None:
+    """Draw a shaded sphere seen through `camera`'s lens into a float32 BGR image, in place.
+
+    The pixel box is the projected outline of the tangent cone (plus 2 px);
+    each sub-pixel sample becomes a unit ray ``d`` (``camera.pixel_to_normalized``)
+    and hits the sphere (centre ``S``, radius ``rho``) at ``s = d.S - sqrt(rho^2 - |S|^2 +
+    (d.S)^2)``; the normal there is ``(s d - S) / rho``. Shading as `draw_sphere`
+    with the view direction ``-d``.
+    """
+    S = np.asarray(sphere.centre, dtype=np.float64)
+    rho = float(sphere.radius_mm)
+    dist = np.linalg.norm(S)
+    if not dist > rho:
+        raise ValueError("the camera is inside the sphere")
+    # The outline: rays at the cone's half-angle around the axis S / |S|.
+    from .silhouette import cone_outline
+
+    outline = cone_outline(camera, S / dist, np.arcsin(rho / dist), 64)
+    outline = outline[np.isfinite(outline).all(axis=1)]
+    if not len(outline):
+        return
+    lo, hi = outline.min(axis=0), outline.max(axis=0)
+    centre = 0.5 * (lo + hi)
+    grid = _supersampled_patch(centre, 0.5 * float(np.max(hi - lo)) + 2.0,
+                               (img.shape[1], img.shape[0]), supersample)
+    if grid is None:
+        return
+    bounds, uu, vv = grid
+    xy = camera.pixel_to_normalized(np.stack([uu.ravel(), vv.ravel()], axis=1))
+    d = np.concatenate([xy, np.ones((len(xy), 1))], axis=1)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    s0 = d @ S
+    disc = rho * rho - (dist * dist - s0 * s0)
+    inside = np.isfinite(disc) & (disc > 0) & (s0 > 0)
+    s_hit = s0 - np.sqrt(np.clip(disc, 0, None))
+    n = (d * s_hit[:, None] - S) / rho
+    lvec = np.asarray(light, float)
+    lvec = lvec / np.linalg.norm(lvec)
+    hvec = lvec - d
+    hvec /= np.linalg.norm(hvec, axis=1, keepdims=True)
+    lambert = np.clip(n @ lvec, 0.0, None)
+    spec = np.clip((n * hvec).sum(axis=1), 0.0, None) ** shininess
+    albedo = np.asarray(sphere.bgr, np.float32)
+    colour = (albedo * (ambient + (1.0 - ambient) * lambert)[:, None]
+              + 255.0 * specular * spec[:, None])
+    shape = uu.shape
+    _composite(img, bounds, inside.reshape(shape), colour.reshape(shape + (3,)).astype(np.float32))
+
+
 def draw_blob(img: np.ndarray, blob: Blob, supersample: int = 4) -> None:
     """Draw a flat-coloured anti-aliased ellipse into a float32 BGR image, in place."""
     size = (img.shape[1], img.shape[0])
@@ -161,8 +233,8 @@ def render_frame(size: tuple[int, int] = (640, 480), spheres: Sequence[Sphere] =
                  blobs: Sequence[Blob] = (), *, seed: int = 0, noise: float = 2.0,
                  light=DEFAULT_LIGHT, ambient: float = 0.3, specular: float = 0.6,
                  shininess: float = 40.0, supersample: int = 4,
-                 jpeg_quality: int | None = None, background: np.ndarray | None = None
-                 ) -> np.ndarray:
+                 jpeg_quality: int | None = None, background: np.ndarray | None = None,
+                 camera=None, lens_spheres: Sequence[LensSphere] = ()) -> np.ndarray:
     """Render a BGR uint8 frame with spheres and distractor blobs at known places.
 
     Parameters
@@ -184,6 +256,11 @@ def render_frame(size: tuple[int, int] = (640, 480), spheres: Sequence[Sphere] =
         When given, round-trip the frame through JPEG at this quality.
     background : (H, W, 3) ndarray, optional
         Use this background instead of `textured_background`.
+    camera : CameraModel, optional
+        The lens `lens_spheres` are seen through.
+    lens_spheres : sequence of LensSphere
+        Spheres placed in the camera frame (`draw_lens_sphere`); their truth
+        is `LensSphere.truth_uv`.
 
     Returns
     -------
@@ -195,6 +272,10 @@ def render_frame(size: tuple[int, int] = (640, 480), spheres: Sequence[Sphere] =
         draw_blob(img, b, supersample)
     for s in spheres:
         draw_sphere(img, s, light, ambient, specular, shininess, supersample)
+    if lens_spheres and camera is None:
+        raise ValueError("lens_spheres need the camera they are seen through")
+    for s in lens_spheres:
+        draw_lens_sphere(img, camera, s, light, ambient, specular, shininess, supersample)
     if noise > 0:
         img += np.random.default_rng(seed + 1).normal(0.0, noise, img.shape).astype(np.float32)
     out = np.clip(np.rint(img), 0, 255).astype(np.uint8)
