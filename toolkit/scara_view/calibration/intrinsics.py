@@ -28,6 +28,7 @@ only measured where there were corners and extrapolated elsewhere.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
 import cv2
@@ -312,14 +313,26 @@ def calibrate_intrinsics(views, model: str, image_size, *, keep_outliers: bool =
     masks = [np.ones(len(v.object_points), bool) for v in views]
     used = np.ones(len(views), bool)
 
+    reasons = {}
+
     def run():
-        sel = np.flatnonzero(used)
-        try:
-            K, D, rvecs, tvecs, rms = _fit(model, [views[i] for i in sel],
-                                           [masks[i] for i in sel], image_size)
-        except cv2.error as e:
-            raise ValueError(f"the {model} calibration failed ({e.err.strip()}); check the "
-                             "photos in the Rerun view for wrong corners") from None
+        while True:
+            sel = np.flatnonzero(used)
+            try:
+                K, D, rvecs, tvecs, rms = _fit(model, [views[i] for i in sel],
+                                               [masks[i] for i in sel], image_size)
+                break
+            except cv2.error as e:
+                # cv2.fisheye starts every view's pose from an undistorted homography; a
+                # view near the edge of a very wide lens can defeat it ("Cannot compute the
+                # initial pose for input array N"). Leave that view out and fit the rest.
+                m = re.search(r"input array (\d+)", e.err or "")
+                if m is None or int(m.group(1)) >= len(sel) or used.sum() - 1 < min_views:
+                    raise ValueError(f"the {model} calibration failed ({e.err.strip()}); check "
+                                     "the photos in the Rerun view for wrong corners") from None
+                bad = int(sel[int(m.group(1))])
+                used[bad] = False
+                reasons[bad] = "left out: its first pose estimate is degenerate for the lens model"
         if not (np.isfinite(K).all() and np.isfinite(D).all()):
             raise ValueError(f"the {model} calibration did not converge")
         cam = CameraModel(model, K, D, image_size, rms)
@@ -347,7 +360,6 @@ def calibrate_intrinsics(views, model: str, image_size, *, keep_outliers: bool =
             break
         cam, res = run()
     # 2. outlier views
-    reasons = {}
     for _ in range(3):
         if keep_outliers:
             break
