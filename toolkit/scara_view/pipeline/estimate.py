@@ -69,3 +69,7 @@ class FrameEstimate:
     markers: dict[str, MarkerEstimate] = field(default_factory=dict)
     events: list[str] = field(default_factory=list)
     error: str | None = None  # the frame could not be read
+    #: Covariance (2, 2) of (joint1, joint2), rad^2, from a joint-space tracker; None otherwise.
+    joint_cov: np.ndarray | None = None
+    #: The joint-space tracker's full belief (`trackers.base.JointEstimate`), for logging.
+    joints: object | None = None

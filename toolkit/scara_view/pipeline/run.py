@@ -23,11 +23,11 @@ from ..detectors.base import (
     SearchHint,
 )
 from ..geometry.camera import CameraModel
-from ..geometry.kinematics import joint_angles
+from ..geometry.kinematics import forward_kinematics, joint_angles
 from ..geometry.plane import PlaneHomography
 from ..session.frames import Frame
 from ..session.manifest import Manifest
-from ..trackers.base import LOST, MEASURED, PREDICTED
+from ..trackers.base import LOST, MEASURED, PREDICTED, TrackerContext
 from .association import Constraint, candidates_world, choose
 from .estimate import NONE, FrameEstimate, MarkerEstimate
 from .spec import PipelineSpec
@@ -111,9 +111,17 @@ class Pipeline:
         self.tracked = [self.roles["elbow"], self.roles["tip"]]
         if spec.base == "detected":
             self.tracked.insert(0, self.roles["base"])
+        if getattr(trk_cls, "needs_calibration", False) and not (camera is not None
+                                                                  and plane is not None):
+            raise ValueError(f"pipeline {spec.name!r}: tracker {spec.tracker!r} needs a calibration "
+                             "(calibration/camera.yaml and plane.yaml; run scara-view calibrate)")
         try:
             check_numeric_options(trk_cls, spec.tracker_options, f"tracker {spec.tracker!r}")
             self.tracker = trk_cls(self.tracked, **spec.tracker_options)
+            # Trackers that need the rig (a joint-space model) say so with bind().
+            bind = getattr(self.tracker, "bind", None)
+            if callable(bind):
+                bind(self.tracker_context())
         except (TypeError, ValueError) as e:
             raise ValueError(f"pipeline {spec.name!r}: tracker {spec.tracker!r}: {e}") from None
         self._base_sum = np.zeros(2)  # world mm when calibrated, else pixels
@@ -123,6 +131,14 @@ class Pipeline:
         w, h = self.image_size
         self._min_radius = 0.03 * max(w, h)
         self._window_radius = 0.08 * max(w, h)
+
+    def tracker_context(self) -> TrackerContext:
+        """What a tracker that asks (``bind``) is told about the rig."""
+        return TrackerContext(camera=self.camera, plane=self.plane,
+                              link_lengths_mm=(self.L1, self.L2), roles=dict(self.roles),
+                              joint_limits=self.manifest.joint_limits,
+                              base_world=self._base_world, image_size=self.image_size,
+                              base_mode=self.spec.base)
 
     # -- base ---------------------------------------------------------------
     @property
@@ -174,8 +190,15 @@ class Pipeline:
                 hints[base_name] = SearchHint(np.asarray(bp), self._window_radius)
         raw = self.detector.detect(frame, hints, wanted)
         obs = self._associate(dict(raw), prior)
-        retry = [m for m in wanted if m in hints and not obs[m].found]
-        if retry:
+        # A marker the window did not give (or whose candidates the geometry turned away)
+        # is searched over the whole frame. Twice at most: a tip that passed against the
+        # base's annulus may fail once the elbow, found by the first retry, places it.
+        searched: set[str] = set()
+        for _ in range(2):
+            retry = [m for m in wanted if m in hints and m not in searched and not obs[m].found]
+            if not retry:
+                break
+            searched.update(retry)
             again = self.detector.detect(frame, None, retry)
             for m in retry:
                 if again[m].found or again[m].candidates.size:
@@ -187,13 +210,23 @@ class Pipeline:
                 else:
                     raw[m] = again[m]
             obs = self._associate(dict(raw), prior)
-        post = self.tracker.update({m: obs[m] for m in self.tracked})
+        # The base's detection counts before the tracker's update: a tracker that turns
+        # the arm about the base (joints) uses this frame's base too.
         if need_base and base_name not in self.tracked:
             b = obs[base_name]
             if b.found:
                 self._base_sum += (self.plane.pixel_to_world(self.camera, b.uv)
                                    if self._calibrated else b.uv)
                 self._base_n += 1
+        for m in self.tracked:
+            p = prior.get(m)
+            if (not obs[m].found and not obs[m].candidates.size and p is not None
+                    and p.status != LOST and not np.all(np.isfinite(p.uv))):
+                # A model-based prior (joints) that the lens cannot image: the marker is
+                # predicted beyond the camera's view, which says more than "no colour".
+                obs[m] = MarkerObservation.miss(
+                    m, f"{OUTSIDE_VIEW}: predicted beyond the lens's reach", **obs[m].extra)
+        post = self.tracker.update({m: obs[m] for m in self.tracked})
         return self._finish(frame, prior, obs, post)
 
     def _associate(self, obs, prior):
@@ -299,11 +332,20 @@ class Pipeline:
         statuses = {b.status, e.status, t.status}
         est = FrameEstimate(frame.index, frame.file, frame.t, self.spec.name, NONE,
                             markers=markers, events=events, error=frame.error)
+        est.joints = getattr(self.tracker, "joint_estimate", None)
         if LOST in statuses:
             return est
         if cam is None or plane is None:
             return est
         est.status = MEASURED if statuses == {MEASURED} and frame.ok else PREDICTED
+        je = est.joints
+        if je is not None and np.isfinite(je.q).all():
+            # A joint-space tracker's angles are its estimate; its markers are their image.
+            est.joint1, est.joint2 = (float(a) for a in je.q)
+            est.joint_cov = np.asarray(je.cov, dtype=np.float64).copy()
+            _, tip = forward_kinematics(je.q[0], je.q[1], (self.L1, self.L2))
+            est.tip_world = np.asarray(tip, dtype=np.float64)
+            return est
         est.joint1, est.joint2 = (float(a) for a in joint_angles(b.world, e.world, t.world))
         est.tip_world = t.world - b.world
         return est

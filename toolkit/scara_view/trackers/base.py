@@ -14,12 +14,19 @@ Every marker ends each frame in one of three states:
 
 Trackers are registered by name in the entry-point group
 ``scara_view.trackers`` (see `scara_view.plugins`).
+
+A tracker that needs more than pixels -- the calibration, the link lengths,
+where the base is -- defines ``bind(context)``: the pipeline calls it once,
+before the first frame, with a `TrackerContext`. Trackers without it are
+never given one, so existing (and third-party) trackers need no change.
+A tracker that estimates the joints itself exposes ``joint_estimate`` (a
+`JointEstimate`, or None), which the pipeline then uses for the angles.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -70,6 +77,79 @@ class TrackState:
     cov: np.ndarray = field(default_factory=_nan22)
     reason: str = ""
     coasted: int = 0
+
+
+@dataclass(frozen=True)
+class TrackerContext:
+    """What the pipeline knows about the rig, for trackers that ask (``bind``).
+
+    Attributes
+    ----------
+    camera : CameraModel or None
+        The lens (raw pixels <-> rays).
+    plane : PlaneHomography or None
+        The marker plane (world mm <-> normalized coordinates).
+    link_lengths_mm : (float, float)
+        Base->elbow and elbow->tip marker distances.
+    roles : dict
+        Role (``base``, ``elbow``, ``tip``) -> marker name.
+    joint_limits : (2, 2) ndarray or None
+        ``[[lo1, hi1], [lo2, hi2]]`` radians (the manifest's ``[arm] joint_limits_deg``).
+    base_world : callable
+        ``base_world() -> (2,) ndarray``: the base marker's world position in
+        mm as the pipeline knows it at the time of the call (the mean of its
+        detections for ``base=fixed``; the origin for ``base=origin``). The
+        kinematic origin of the arm.
+    image_size : (int, int)
+        ``(width, height)`` of the raw frames.
+    base_mode : str
+        The pipeline's ``base`` option (``fixed``, ``detected``, ``origin``).
+    """
+
+    camera: object
+    plane: object
+    link_lengths_mm: tuple[float, float]
+    roles: dict
+    joint_limits: np.ndarray | None
+    base_world: Callable[[], np.ndarray]
+    image_size: tuple[int, int]
+    base_mode: str = "fixed"
+
+    @property
+    def calibrated(self) -> bool:
+        return self.camera is not None and self.plane is not None
+
+
+@dataclass
+class JointEstimate:
+    """A joint-space tracker's belief at one frame (after its update).
+
+    Attributes
+    ----------
+    q : (2,) ndarray
+        ``(joint1, joint2)`` radians in ``(-pi, pi]``; NaN where a joint is lost.
+    cov : (2, 2) ndarray
+        Their covariance, rad^2 (NaN rows and columns for a lost joint).
+    rate : (2,) ndarray
+        Joint rates, rad/s.
+    status : (str, str)
+        Per joint: ``measured`` (an observation of this frame constrained
+        it), ``predicted`` (coasting) or ``lost``.
+    prior_q, prior_cov : ndarray
+        The prediction before this frame's observations (the search used it).
+    outlines : dict
+        Marker name -> ``(N, 2)`` raw pixels: the prior's 2-sigma region in
+        joint space mapped through the kinematics, the plane and the lens
+        (an arc for the elbow, a closed curve for the tip); absent when lost.
+    """
+
+    q: np.ndarray
+    cov: np.ndarray
+    rate: np.ndarray
+    status: tuple[str, str]
+    prior_q: np.ndarray = field(default_factory=_nan2)
+    prior_cov: np.ndarray = field(default_factory=_nan22)
+    outlines: dict = field(default_factory=dict)
 
 
 class Tracker(ABC):
