@@ -36,6 +36,22 @@ restored by
 ``K H = I - P+ P-^-1``). The first iterate is the prior with the joints the
 observation implies; two or three iterations converge to 1e-9 rad.
 
+Sigma points. filterpy's ``MerweScaledSigmaPoints(4, alpha=0.01, beta=2)``
+put the points ``2 alpha = 0.02`` prior sigmas from the iterate (a fraction of
+a degree), and the update takes the measurement's moments about the
+iterate's own prediction, ``S = sum_k Wc_k (h_k - h(x_i))(h_k - h(x_i))' + R``
+(a ``UT=`` function passed to filterpy's ``update``; the cross-covariance is
+filterpy's). That is a derivative-free linearisation of the lens model at
+the iterate, central differences in the directions of ``P-``, and the
+iterations take the curvature. The unscented transform proper (moments about
+its own mean) is kept where spread matters: the markers' pixel covariances,
+which size the search windows. Its mean and covariance of the measurement,
+in the update, would carry the curvature of ``h`` over the whole prior (the
+``1 / alpha^2`` weights restore it however close the points are): from
+behind the base, the tip's motion in depth moves its pixel by a few pixels
+per radian, and over a 40-degree prior the curvature of that motion
+swamped it, leaving a tip-only update 2-5 degrees off.
+
 Gate, in joint space. Each observation is turned into the joint angles it
 implies (`arm_view.ArmView`: the elbow gives joint 1; elbow and tip give
 joint 2; a tip alone gives both, the solution nearer the prior) and judged
@@ -92,7 +108,7 @@ R_PX = 0.25         # pixel variance of a marker centre (sigma 0.5 px)
 GATE = 5.0          # sigmas
 V0_DEG_S = 20.0     # sigma of an unknown joint rate, deg/s
 SIGMA0_DEG = 1.0    # sigma of a joint started from one observation
-ALPHA = 0.1         # Merwe sigma-point spread: near the iterate (the iterations take the curvature)
+ALPHA = 0.01        # Merwe sigma-point spread, in prior sigmas (times 2): see "Sigma points"
 _LOST_SIGMA = np.pi / 2   # a lost joint's variance is held here (it is not observed)
 
 
@@ -327,16 +343,8 @@ class JointTracker(Tracker):
         if j == 0:
             self._alive = [False, False]
             self._ukf = None
-            for m in self.markers:
-                r = self._reason[m]
-                self._reason[m] = f"{COASTED_OUT}: {r}" if r and not r.startswith(COASTED_OUT) else (
-                    r or COASTED_OUT)
         else:
             self._alive[1] = False
-            m = self._names["tip"]
-            r = self._reason[m]
-            self._reason[m] = f"{COASTED_OUT}: {r}" if r and not r.startswith(COASTED_OUT) else (
-                r or COASTED_OUT)
 
     def _park_joint2(self) -> None:
         """Hold a lost joint 2 at a fixed wide variance, uncorrelated (it is not observed)."""
@@ -450,7 +458,17 @@ class JointTracker(Tracker):
                 xi = xp.copy()   # the iterate left the lens's reach: linearise at the prior
                 ukf.x = xi.copy()
                 ukf.sigmas_f = ukf.points_fn.sigma_points(xi, Pp)
-            ukf.update(z, R=R, hx=hx)
+            h_i = hx(xi)
+
+            def ut(sigmas, Wm, Wc, noise_cov, mean_fn=None, residual_fn=None, h_i=h_i):
+                # Moments about the iterate's own prediction h(x_i), not the UT mean: the
+                # scaled UT's weights (1 / alpha^2) restore the curvature of h over the
+                # whole prior however close the points, which for a prior of tens of
+                # degrees buries the measurement ("Sigma points" above).
+                d = sigmas - h_i
+                return h_i, (d.T * Wc) @ d + noise_cov
+
+            ukf.update(z, R=R, hx=hx, UT=ut)
             P_post = _sym(ukf.P)
             x_next = _state_add(ukf.x, -P_post @ np.linalg.solve(Pp, _residual_x(xi, xp)))
             step = np.abs(_residual_x(x_next, xi)).max()
@@ -509,9 +527,10 @@ class JointTracker(Tracker):
             alive = self._alive[0] and (role == "elbow" or self._alive[1])
             if not alive:
                 reason = self._reason[name]
-                if not reason:
-                    reason = COASTED_OUT if self._seen[j] else NO_OBSERVATION
-                out[name] = TrackState(name, LOST, reason=reason, coasted=self._coast[j])
+                if self._seen[j] and not reason.startswith(COASTED_OUT):
+                    reason = f"{COASTED_OUT}: {reason}" if reason else COASTED_OUT
+                out[name] = TrackState(name, LOST, reason=reason or NO_OBSERVATION,
+                                       coasted=self._coast[j] if self._seen[j] else 0)
                 continue
             uv, cov = self._marker_pixel(role, x, P)
             st = status if status is not None else (MEASURED if measured[role] else PREDICTED)
