@@ -150,3 +150,45 @@ def test_a_hidden_elbow_is_not_confused_with_the_base(synth):
     elbow = est.markers["elbow"]
     assert elbow.status != "measured"
     assert "tol_mm" not in elbow.reason  # not a calibration problem
+
+
+def test_joints_pipeline_follows_jumps_and_uses_its_own_angles(synth):
+    """contour+joints: angles from the joint-space tracker, its covariance in the estimate."""
+    p = _pipeline(synth, "contour+joints")
+    rng = np.random.default_rng(4)
+    q = np.radians([5.0, -10.0])
+    errs = []
+    for i in range(10):
+        q = np.clip(q + np.radians(rng.uniform(-15, 15, 2)), np.radians([-40, -60]), np.radians([40, 60]))
+        est = p.step(synth.frame(i, *q, t=2.0 * i, seed=i))
+        assert est.status == "measured", (i, {k: v.reason for k, v in est.markers.items()})
+        assert est.joints is not None and est.joint_cov.shape == (2, 2)
+        np.testing.assert_allclose([est.joint1, est.joint2], est.joints.q)
+        errs.append(np.degrees(np.abs([est.joint1 - q[0], est.joint2 - q[1]])))
+        # Its markers are the image of its joints.
+        uv = p.tracker.view.pixels(est.joints.q)
+        np.testing.assert_allclose(est.markers["tip"].uv, uv[1], atol=1e-6)
+    assert np.mean(errs, axis=0).max() < 0.6  # flat-shaded test discs at 960x720, as above
+
+
+def test_joints_needs_a_calibration(synth):
+    with pytest.raises(ValueError, match="tracker 'joints' needs a calibration"):
+        Pipeline(parse_pipeline("contour+joints"), synth.manifest, synth.size)
+    with pytest.raises(ValueError, match="base=fixed"):
+        _pipeline(synth, "contour+joints(base=detected)")
+
+
+def test_a_tip_turned_away_against_the_elbow_is_searched_again(synth):
+    """A window that holds only a red distractor: once the whole-frame search finds the
+    elbow, the distractor fails the tip's circle, and the tip is searched over the frame too."""
+    p = _pipeline(synth)
+    a, b = np.radians(10.0), np.radians(-20.0)
+    p.step(synth.frame(0, a, b, t=0.0))
+    uv1 = synth.true_pixels(a, b)
+    p.step(synth.frame(1, a, b, t=2.0))
+    # The arm moves far; a tomato sits where the old tip was, the elbow's window is empty.
+    a2, b2 = np.radians(35.0), np.radians(-20.0)
+    blobs = [Blob(tuple(uv1[2] + [4, 0]), (9, 9), RED_BGR)]
+    est = p.step(synth.frame(2, a2, b2, t=4.0, blobs=blobs))
+    assert est.status == "measured", {k: v.reason for k, v in est.markers.items()}
+    assert abs(np.degrees(est.joint2 - b2)) < 0.5
