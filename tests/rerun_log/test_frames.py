@@ -172,3 +172,40 @@ def test_a_failing_undistortion_is_an_event_not_a_crash(synth, tmp_path, monkeyp
         for f in b.column("frame").to_pylist():
             logged[f] = kind
     assert logged == {0: "image", 1: "clear"}
+
+
+def test_joint_space_bands_and_outlines(synth, tmp_path):
+    """contour+joints: +-2 sigma bands around its angles, its prior's region through the lens."""
+    rr.set_strict_mode(True)
+    path = tmp_path / "joints.rrd"
+    spec = parse_pipeline("contour+joints")
+    pipe = Pipeline(spec, synth.manifest, synth.size, camera=synth.camera, plane=synth.plane)
+    rec = rr.RecordingStream("scara-view-test-joints")
+    rec.save(path)
+    logger = ReplayLogger(rec, synth.manifest, [spec.key], camera=synth.camera, plane=synth.plane,
+                          undistort_every=0)
+    logger.log_static()
+    angles = np.radians([0, 8, 16, 24, 32])
+    sds = []
+    for i, a in enumerate(angles):
+        frame = synth.frame(i, a, -0.2, t=2.0 * i)
+        est = pipe.step(frame)
+        sds.append(np.degrees(np.sqrt(est.joint_cov[0, 0])))
+        logger.log_frame(frame, [est], encoder=np.array([a, -0.2]))
+    logger.close()
+    rec.flush()
+    rec.disconnect()
+    reader = RrdReader(path)
+    value = _rows(reader, f"/joints/joint1/{spec.key}")
+    hi = _rows(reader, f"/joints/joint1/{spec.key}/band/hi")
+    lo = _rows(reader, f"/joints/joint1/{spec.key}/band/lo")
+    col = [c for c in value.column_names if c.endswith("Scalars:scalars")][0]
+    v = np.array([x[0] for x in value.column(col).to_pylist()])
+    h = np.array([x[0] for x in hi.column(col).to_pylist()])
+    lo_ = np.array([x[0] for x in lo.column(col).to_pylist()])
+    assert len(h) == len(angles)
+    np.testing.assert_allclose(h - v, 2 * np.array(sds), rtol=1e-6)
+    np.testing.assert_allclose(v - lo_, 2 * np.array(sds), rtol=1e-6)
+    outline = _rows(reader, f"/camera/{spec.key}/uncertainty/tip")
+    # From the third frame on: the first has no prior, the second's is wider than the frame.
+    assert outline is not None and outline.num_rows >= len(angles) - 2

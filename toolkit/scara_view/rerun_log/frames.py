@@ -100,6 +100,7 @@ class ReplayLogger:
         self._pool: ThreadPoolExecutor | None = None
         self._pending: Future | None = None
         self._particles_shown: set[tuple[str, str]] = set()
+        self._band_styled: set[str] = set()
         self._ellipse_shown: set[tuple[str, str]] = set()
         self._frame_wh = tuple(camera.image_size if camera is not None else (image_size or (1e9, 1e9)))
         self._und_size = None
@@ -302,7 +303,8 @@ class ReplayLogger:
                                               radii=[1.0]))
             else:
                 rec.log(path, rr.Clear(recursive=False))
-            self._log_uncertainty(key, m.name, me)
+            outline = None if est.joints is None else est.joints.outlines.get(m.name)
+            self._log_uncertainty(key, m.name, me, outline)
             self._log_particles(key, m.name, me)
         if pts:
             rec.log(paths.camera(key, "markers"),
@@ -319,9 +321,18 @@ class ReplayLogger:
         self._log_world(key, est)
         self._log_series(key, est, enc)
 
-    def _log_uncertainty(self, key, name, me) -> None:
+    def _log_uncertainty(self, key, name, me, outline=None) -> None:
+        """The prediction's 2-sigma region: a joint-space tracker's, mapped through the lens,
+        on every frame it has one; a marker tracker's pixel ellipse while it coasts."""
         path = paths.camera(key, f"uncertainty/{name}")
         shown = (key, name) in self._ellipse_shown
+        if outline is not None and len(outline) >= 2 and np.ptp(outline, axis=0).max() <= max(
+                self._frame_wh):
+            self.rec.log(path, rr.LineStrips2D([np.asarray(outline)],
+                                               colors=[STATUS_COLOUR["predicted"]],
+                                               labels=[f"{name} prior 2-sigma"], show_labels=False))
+            self._ellipse_shown.add((key, name))
+            return
         if me.status == "predicted" and me.track is not None:
             ell = _ellipse(me.uv, me.track.cov)
             if ell is not None and np.ptp(ell, axis=0).max() > max(self._frame_wh):
@@ -369,6 +380,27 @@ class ReplayLogger:
             rec.log(paths.world(key, "arm"), rr.Clear(recursive=False))
             rec.log(paths.world(key, "markers"), rr.Clear(recursive=False))
 
+    def _log_bands(self, key: str, est: FrameEstimate, est_j: np.ndarray) -> None:
+        """+-2 sigma of a joint-space tracker's angles, measured or predicted (NaN breaks the band)."""
+        cov = est.joint_cov
+        if cov is None and key not in self._band_styled:
+            return
+        if key not in self._band_styled:
+            col = _lighter(PIPELINE_COLOURS[self.keys.index(key) % len(PIPELINE_COLOURS)], 0.35)
+            for j in paths.JOINT_NAMES:
+                for side, sign in (("hi", "+"), ("lo", "-")):
+                    self.rec.log(paths.band(j, key, side),
+                                 rr.SeriesLines(colors=[col], names=[f"{j} {key} {sign}2 sigma"],
+                                                widths=[1.0]), static=True)
+            self._band_styled.add(key)
+        sd = (np.sqrt(np.clip(np.diag(np.asarray(cov, dtype=np.float64)), 0, None))
+              if cov is not None else np.full(2, np.nan))
+        for j, v, s in zip(paths.JOINT_NAMES, est_j, sd, strict=True):
+            ok = est.status != "none" and np.isfinite(v) and np.isfinite(s)
+            for side, sign in (("hi", 1.0), ("lo", -1.0)):
+                value = np.degrees(v + sign * 2.0 * s) if ok else float("nan")
+                self.rec.log(paths.band(j, key, side), rr.Scalars([value]))
+
     def _log_series(self, key: str, est: FrameEstimate, enc: np.ndarray) -> None:
         """Joint angles and errors on measured frames, exactly the frames `evaluation.summary`
         scores, so plots and tables agree; NaN elsewhere, so a line does not bridge a gap."""
@@ -383,6 +415,7 @@ class ReplayLogger:
             if not measured and np.isfinite(v):
                 # A tracker's guess while a marker is out of view must not read as a measurement.
                 rec.log(paths.joint(j, f"{key}/predicted"), rr.Scalars([np.degrees(v)]))
+        self._log_bands(key, est, est_j)
         tip_err = float("nan")
         if measured and np.isfinite(enc).all() and np.all(np.isfinite(est.tip_world)):
             tip_err = float(tip_error_mm(est.tip_world, enc, self.manifest.link_lengths_mm))

@@ -6,7 +6,8 @@
     camera/<pipeline>/markers         each marker's position, coloured by status
     camera/<pipeline>/candidates      every candidate the detector saw
     camera/<pipeline>/tracks/<m>      recent track history
-    camera/<pipeline>/uncertainty/<m> prediction ellipse while coasting
+    camera/<pipeline>/uncertainty/<m> prediction ellipse while coasting; for a joint-space
+                                      tracker, the prior's 2-sigma joint region through the lens
     camera/<pipeline>/particles/<m>   particles coloured by weight
     undistorted/image                 undistorted frame (thinned out, smaller)
     undistorted/<pipeline>/markers    the markers on it
@@ -16,6 +17,7 @@
     joints/<joint>/encoder            joint angle, degrees
     joints/<joint>/<pipeline>         on measured frames
     joints/<joint>/<pipeline>/predicted   while a tracker coasts
+    joints/<joint>/<pipeline>/band/hi|lo  +-2 sigma of a joint-space tracker's estimate
     errors/<joint>/<pipeline>         estimate - encoder, degrees
     errors/tip_mm/<pipeline>          tip position error, mm
     status/<pipeline>/<m>             2 measured, 1 predicted, 0 lost (offset per marker)
@@ -56,6 +58,11 @@ def world(pipeline: str, what: str) -> str:
 
 def joint(name: str, source: str) -> str:
     return f"joints/{name}/{source}"
+
+
+def band(name: str, pipeline: str, side: str) -> str:
+    """``joints/<joint>/<pipeline>/band/<side>``: ``hi`` or ``lo``, the 2-sigma band."""
+    return f"joints/{name}/{pipeline}/band/{side}"
 
 
 def error(name: str, pipeline: str) -> str:
