@@ -19,11 +19,19 @@ def _rerun_output_options(fn):
               help="Replace existing calibration/camera.yaml and plane.yaml.")
 @click.option("--keep-outliers", is_flag=True,
               help="Keep intrinsics photos whose RMS is far above the rest (still reported).")
+@click.option("--refine-plane", is_flag=True,
+              help="Refine the existing calibration/plane.yaml from the session's own frames: the "
+              "detected markers must keep the link lengths (elbow L1 from the base, tip L2 from the "
+              "elbow). Prints the residuals before and after; writes only with --force. No photos "
+              "are used and no recording is written.")
+@click.option("--use-encoders", is_flag=True,
+              help="With --refine-plane: turn the world axes about the base so that the elbow's "
+              "angles match the encoders' joint 1 (default: keep the existing plane's axes).")
 @click.option("--no-log", is_flag=True, help="Do not write a Rerun recording.")
 @click.option("--quiet", "-q", is_flag=True, help="Print only the result, not each photo.")
 @_rerun_output_options
 @friendly_errors
-def calibrate(session, force, keep_outliers, no_log, quiet, output):
+def calibrate(session, force, keep_outliers, refine_plane, use_encoders, no_log, quiet, output):
     """Calibrate SESSION's camera (calibration/intrinsics/*) and marker plane (calibration/plane.*).
 
     Writes calibration/camera.yaml and calibration/plane.yaml as the manifest's
@@ -33,16 +41,26 @@ def calibrate(session, force, keep_outliers, no_log, quiet, output):
     undistorted views, the plane grid) goes to ./<session folder>-calibrate.rrd
     in the current folder unless --save/--spawn/--connect/--serve say otherwise.
 
+    With --refine-plane, the plane is refitted from the session's frames
+    instead (the arm is its own calibration target) and nothing else is done.
+
     \b
     Examples:
       scara-view calibrate sessions/demo
       scara-view calibrate sessions/demo --force --spawn
+      scara-view calibrate sessions/demo --refine-plane            # residuals only
+      scara-view calibrate sessions/demo --refine-plane --force    # and write plane.yaml
     """
 
     from ..calibration.run import calibrate_session, format_report
     from ..session import Session
 
     sess = Session(session)
+    if use_encoders and not refine_plane:
+        raise UserError("--use-encoders applies to --refine-plane only")
+    if refine_plane:
+        _refine_plane(sess, use_encoders, force, quiet)
+        return
     progress = None if quiet else (lambda msg: click.echo(f"  {msg}"))
     run = calibrate_session(sess, force=force, keep_outliers=keep_outliers, progress=progress)
     click.echo(format_report(run))
@@ -58,3 +76,15 @@ def calibrate(session, force, keep_outliers, no_log, quiet, output):
             log_calibration(rec, run)
     except OSError as e:
         raise UserError(f"cannot write the recording: {e}") from None
+
+
+def _refine_plane(sess, use_encoders, force, quiet):
+    from ..jobs.refine_plane import format_refinement, refine_session_plane, write_refined_plane
+
+    progress = None if quiet else (lambda msg: click.echo(f"  {msg}", err=True))
+    run = refine_session_plane(sess, use_encoders=use_encoders, progress=progress)
+    click.echo("\n".join(format_refinement(run)))
+    if write_refined_plane(run, force=force):
+        click.echo(f"wrote {run.path}")
+    else:
+        click.echo(f"not written: {run.path} exists; pass --force to replace it with the refined plane")
