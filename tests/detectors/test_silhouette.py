@@ -75,3 +75,37 @@ def test_cone_fits_recover_the_sphere(wide):
     a2, al2, rms, kept = fit_cone_consensus(pixel_rays(wide, bad), scale, tol_px=0.5)
     assert not kept[:13].any() and kept[13:].mean() > 0.8
     assert np.degrees(np.arccos(np.clip(a2 @ axis, -1, 1))) < 0.05
+
+
+def test_a_motion_blurred_sphere_is_measured_at_mid_exposure():
+    """A 34 px sphere smeared 14 px: the half-coverage edge is the mid-exposure circle."""
+    from scara_view.detectors.contour import motion_smear, refine_limb
+    from scara_view.detectors.synthetic import Sphere, textured_background
+
+    size = (200, 160)
+    truth = np.array([97.3, 81.6])
+    streak = np.array([np.cos(0.4), np.sin(0.4)]) * 14.0
+    bg = textured_background(size, seed=3)
+    acc = np.zeros_like(bg)
+    taus = np.linspace(-0.5, 0.5, 15)
+    for tau in taus:
+        acc += render_frame(size, [Sphere(tuple(truth + tau * streak), 17.0, GREEN_BGR)], seed=3,
+                            noise=0.0, background=bg).astype(np.float32)
+    img = np.clip(acc / len(taus) + np.random.default_rng(0).normal(0, 2, acc.shape), 0, 255)
+    img = img.astype(np.uint8)
+    cands, why = find_candidates(to_hsv(img), GREEN, (0, 0), diameter_px=(10, 80), image=img,
+                                 min_circularity=0.5)
+    assert cands, why
+    err = np.hypot(*(cands[0].uv - truth))
+    assert err < 0.6, err
+    # The smear is seen, and the plain limb fit (a circle through the steepest edge) is worse.
+    import cv2
+
+    from scara_view.detectors.colour import hsv_mask
+
+    cs, _ = cv2.findContours(hsv_mask(to_hsv(img), GREEN), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    outline = max(cs, key=cv2.contourArea).reshape(-1, 2).astype(float)
+    smear = motion_smear(outline)
+    assert smear is not None and abs(np.degrees(smear[3]) - np.degrees(0.4)) < 5
+    plain, _, _ = refine_limb(img, smear[0], smear[1])
+    assert np.hypot(*(plain - truth)) > err

@@ -245,8 +245,12 @@ def limb_points(image: np.ndarray, centre, radius, n_rays: int = 48,
         that is not a circle (`silhouette.cone_outline`).
     n_rays : int
         Rays, evenly spaced in angle (ignored with `directions`).
-    band : float, optional
-        Default ``clip(radius / 5, 1.5, 4)`` pixels (the smallest radius).
+    band : float or (n_rays,) array_like, optional
+        Half-width of the edge zone; the marker's and the background's
+        colours are fitted from ``band`` to ``band + min(band)`` inside and
+        outside it. One per ray widens it where the edge is smeared (motion
+        blur along some directions only). Default ``clip(radius / 5, 1.5, 4)``
+        pixels (the smallest radius).
     step : float
         Sample spacing along a ray, pixels.
     min_contrast : float
@@ -282,9 +286,11 @@ def limb_points(image: np.ndarray, centre, radius, n_rays: int = 48,
     radii = np.broadcast_to(np.asarray(radius, dtype=np.float64), (n_rays,))
     if band is None:
         band = float(np.clip(radii.min() / 5.0, 1.5, 4.0))
-    reach = 2.0 * band
+    bands = np.broadcast_to(np.asarray(band, dtype=np.float64), (n_rays,))
+    base_band = float(bands.min())
+    reach = bands + base_band
     # Offsets from each ray's expected edge; a ray never crosses the centre.
-    off = np.arange(-reach, reach + 1e-9, step)
+    off = np.arange(-reach.max(), reach.max() + 1e-9, step)
     r = np.maximum(radii[:, None] + off[None, :], 0.0)
     u = c[0] + dirs[:, 0:1] * r
     v = c[1] + dirs[:, 1:2] * r
@@ -292,8 +298,9 @@ def limb_points(image: np.ndarray, centre, radius, n_rays: int = 48,
     prof = cv2.remap(img, u.astype(np.float32), v.astype(np.float32), cv2.INTER_LINEAR,
                      borderMode=cv2.BORDER_REPLICATE).astype(np.float64)
     prof = prof.reshape(n_rays, len(off), -1)
-    inner = (off >= -reach) & (off <= -band)
-    outer = (off >= band) & (off <= reach)
+    o = off[None, :]
+    inner = (o >= -reach[:, None]) & (o <= -bands[:, None])
+    outer = (o >= bands[:, None]) & (o <= reach[:, None])
     if not inner.any() or not outer.any():
         return (np.empty((0, 2)), np.empty(0, int)) if return_index else np.empty((0, 2))
     M = _linear_extrapolation(off, prof, inner)   # (n_rays, len(off), C)
@@ -302,8 +309,10 @@ def limb_points(image: np.ndarray, centre, radius, n_rays: int = 48,
     dd = (d * d).sum(axis=2)
     at_edge = int(np.clip(np.searchsorted(off, 0.0), 0, len(off) - 1))
     ok = inside_img & (np.sqrt(dd[:, at_edge]) >= min_contrast) & (radii > reach)
+    ok &= inner.sum(axis=1) >= 2
+    ok &= outer.sum(axis=1) >= 2
     rows = np.arange(n_rays)
-    mid = (off >= -band) & (off <= band)
+    mid = (o >= -bands[:, None]) & (o <= bands[:, None])
     if edge in ("gradient", "distance"):
         if edge == "distance":
             # Colour distance from the marker's own colour.
@@ -313,7 +322,7 @@ def limb_points(image: np.ndarray, centre, radius, n_rays: int = 48,
             e = -(prof * d[:, at_edge:at_edge + 1, :]).sum(axis=2) / np.sqrt(
                 np.maximum(dd[:, at_edge:at_edge + 1], 1e-9))
         g = np.gradient(e, step, axis=1)
-        g[:, ~mid] = -np.inf
+        g[~mid] = -np.inf
         k = np.clip(np.argmax(g, axis=1), 1, len(off) - 2)
         g0, g1, g2 = g[rows, k - 1], g[rows, k], g[rows, k + 1]
         g0 = np.where(np.isfinite(g0), g0, g1)
@@ -327,7 +336,7 @@ def limb_points(image: np.ndarray, centre, radius, n_rays: int = 48,
         # The last sample from the inside where a >= 1/2, followed by one below.
         above = a >= 0.5
         cross = above[:, :-1] & ~above[:, 1:]
-        cross &= ((off[:-1] >= -band) & (off[1:] <= band))[None, :]
+        cross &= mid[:, :-1] & mid[:, 1:]
         # A clean edge crosses once within the band.
         ok &= cross.any(axis=1) & (cross.sum(axis=1) == 1)
         k = np.argmax(cross, axis=1)
@@ -339,17 +348,18 @@ def limb_points(image: np.ndarray, centre, radius, n_rays: int = 48,
 
 
 def _linear_extrapolation(r, prof, sel):
-    """Per ray and channel, the least-squares line through ``prof[:, sel]`` over ``r[sel]``,
-    evaluated at every ``r``: shape of `prof`."""
-    rs = r[sel]
-    rm = rs.mean()
-    var = ((rs - rm) ** 2).sum()
-    ps = prof[:, sel, :]
-    pm = ps.mean(axis=1, keepdims=True)
-    if var <= 0:
-        return np.broadcast_to(pm, prof.shape)
-    slope = ((rs - rm)[None, :, None] * (ps - pm)).sum(axis=1, keepdims=True) / var
-    return pm + slope * (r - rm)[None, :, None]
+    """Per ray and channel, the least-squares line through the samples ``sel`` selects
+    (``(n_rays, len(r))`` bool, one set per ray) over ``r``, evaluated at every ``r``:
+    shape of `prof`."""
+    W = np.asarray(sel, dtype=np.float64)
+    sw = np.maximum(W.sum(axis=1, keepdims=True), 1e-12)               # (n, 1)
+    rm = (W * r[None, :]).sum(axis=1, keepdims=True) / sw              # (n, 1)
+    dr = (r[None, :] - rm) * W                                          # (n, len(r))
+    var = (dr * (r[None, :] - rm)).sum(axis=1, keepdims=True)           # (n, 1)
+    pm = (W[..., None] * prof).sum(axis=1, keepdims=True) / sw[..., None]
+    cov = (dr[..., None] * (prof - pm)).sum(axis=1, keepdims=True)
+    slope = np.where(var[..., None] > 0, cov / np.maximum(var[..., None], 1e-12), 0.0)
+    return pm + slope * (r[None, :, None] - rm[..., None])
 
 
 def sphere_centre_pixel(camera, limb_pts) -> np.ndarray | None:

@@ -35,9 +35,10 @@ Centre (``centre`` option)
     centre through the lens model (`circle.sphere_centre_pixel`). No
     threshold is involved, so it is not pulled towards the lit side of a
     shaded sphere or by JPEG's blurred chroma. When the camera is known,
-    the circle is replaced by the sphere's silhouette as the lens projects it
-    (`silhouette.fit_sphere_silhouette`: the cone of rays tangent to the
-    sphere, fitted by consensus to the edge points' rays), and the blob's
+    the circle is replaced, wherever the lens draws the sphere more than
+    0.3 px from a circle (`not_a_circle`), by the sphere's silhouette as the
+    lens projects it (`silhouette.fit_sphere_silhouette`: the cone of rays
+    tangent to the sphere, fitted by consensus to the edge points' rays), and the blob's
     roundness is judged on the tangent plane of its ray
     (`silhouette.gnomonic`), where a sphere is round at any field angle: at
     70-80 degrees off axis in a 165-degree fisheye the circle fit's centre is
@@ -212,6 +213,96 @@ def lens_circularity(camera, outline, axis) -> float:
     return circularity(pts, area)
 
 
+#: Where the lens draws a sphere further than this from a circle (px), its silhouette is fitted.
+NOT_A_CIRCLE_PX = 0.3
+
+
+def not_a_circle(camera, axis, half_angle, tol_px: float = NOT_A_CIRCLE_PX) -> bool:
+    """Whether the lens draws this sphere more than `tol_px` away from a circle.
+
+    The outline the lens predicts (`silhouette.cone_outline`) is fitted with a
+    circle; where the worst point is off by more than `tol_px`, a circle
+    fit would put the centre pixels off and the silhouette is fitted
+    instead. Elsewhere (most of an ordinary fisheye's field) the circle fit
+    through the image edge is kept: it is the better of the two on
+    motion-blurred spheres, whose edge is no outline of any cone.
+    """
+    from .circle import fit_circle
+    from .silhouette import cone_outline
+
+    out = cone_outline(camera, axis, half_angle, 32)
+    if not np.isfinite(out).all():
+        return True
+    c, R, _ = fit_circle(out)
+    return float(np.abs(np.hypot(*(out - c).T) - R).max()) > tol_px
+
+
+#: A blob this much longer than wide (axis ratio of its inertia ellipse) is taken as smeared.
+SMEAR_RATIO = 1.08
+
+
+def motion_smear(outline) -> tuple[np.ndarray, float, float, float] | None:
+    """A sphere smeared by motion: ``(centre, radius, length, angle)`` from its outline, or None.
+
+    A sphere moving ``b`` pixels during the exposure leaves a stadium: a disc
+    of radius ``R`` swept along a segment. Its inertia ellipse has
+    ``l_min = R^2 / 4`` and ``l_max = R^2 / 4 + b^2 / 12`` (second moments of
+    the filled outline), so ``b = sqrt(12 (l_max - l_min))`` along the major
+    axis. None when the blob is round (axis ratio below `SMEAR_RATIO`).
+    """
+    pts = np.asarray(outline, dtype=np.float32).reshape(-1, 1, 2)
+    m = cv2.moments(pts)
+    if m["m00"] <= 0:
+        return None
+    mu20, mu02, mu11 = m["mu20"] / m["m00"], m["mu02"] / m["m00"], m["mu11"] / m["m00"]
+    common = np.sqrt(((mu20 - mu02) / 2) ** 2 + mu11 ** 2)
+    lmax = (mu20 + mu02) / 2 + common
+    lmin = (mu20 + mu02) / 2 - common
+    if lmin <= 0 or np.sqrt(lmax / lmin) < SMEAR_RATIO:
+        return None
+    angle = 0.5 * np.arctan2(2 * mu11, mu20 - mu02)
+    centre = np.array([m["m10"] / m["m00"], m["m01"] / m["m00"]])
+    return centre, 2.0 * np.sqrt(lmin) + 0.5, float(np.sqrt(12.0 * (lmax - lmin))), float(angle)
+
+
+def refine_blurred(image, centre, radius, length, angle, camera=None, rounds: int = 2
+                   ) -> tuple[np.ndarray, float]:
+    """The centre of a motion-blurred sphere: the middle of its exposure.
+
+    Where a sphere of radius ``R`` swept ``b`` pixels is half there (half the
+    exposure covered the pixel), the image is the circle of radius ``R``
+    about the sphere's mid-exposure position (except a flat of ``b^2 / 32 R``
+    across the motion). So the edge is taken where the colour is half
+    marker, half background (`circle.limb_points` with ``edge='mix'``), its
+    band widened along the motion to span the smear, ``band + (b/2)|cos psi|``,
+    and a circle fitted by consensus; then the cone's centre through the lens
+    when the camera is known.
+    """
+    c, r = np.asarray(centre, dtype=np.float64), float(radius)
+    n = 48
+    theta = np.arange(n) * (2 * np.pi / n)
+    dirs = np.column_stack([np.cos(theta), np.sin(theta)])
+    base = float(np.clip(r / 5.0, 1.5, 4.0))
+    bands = base + 0.5 * length * np.abs(np.cos(theta - angle))
+    pts = kept = None
+    for _ in range(rounds):
+        found = limb_points(image, c, r, band=bands, directions=dirs, edge="mix")
+        if len(found) < 12:
+            break
+        try:
+            c2, r2, _, k2 = fit_circle_consensus(found)
+        except ValueError:
+            break
+        if not np.isfinite(c2).all() or np.hypot(*(c2 - c)) > max(2.0, 0.5 * r + 0.5 * length):
+            break
+        c, r, pts, kept = c2, r2, found, k2
+    if camera is not None and pts is not None:
+        cone = sphere_centre_pixel(camera, pts[kept])
+        if cone is not None and np.hypot(*(cone - c)) < 0.25 * r + 1.0:
+            c = cone
+    return c, r
+
+
 def lens_limb(image, camera, axis, half_angle):
     """The sphere's silhouette fitted through the lens (`silhouette.fit_sphere_silhouette`),
     or None when its edge is not found (then `refine_limb` takes over)."""
@@ -353,11 +444,17 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
         uv, r = contour_centre(c, "ellipse" if centre == "limb" else centre)
         uv = uv + off
         if centre == "limb" and image is not None:
-            fit = None if cone is None else lens_limb(image, camera, *cone)
+            fit = None
+            if cone is not None and not_a_circle(camera, *cone):
+                fit = lens_limb(image, camera, *cone)
             if fit is not None:
                 uv, r = fit["uv"], fit["radius_px"]
             else:
-                uv, r, _ = refine_limb(image, uv, r, camera=camera)
+                smear = motion_smear(c.reshape(-1, 2).astype(np.float64) + off)
+                if smear is not None:
+                    uv, r = refine_blurred(image, *smear, camera=camera)
+                else:
+                    uv, r, _ = refine_limb(image, uv, r, camera=camera)
         d = 2 * r
         if d < dmin:
             small += 1
