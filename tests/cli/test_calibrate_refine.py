@@ -23,9 +23,10 @@ def exp_iii(tmp_path_factory):
     return root
 
 
-def _tip_error_mm(root):
+def _tip_error_mm(root, pipeline="contour+kalman"):
+    """The tip's error as the plane maps the markers (contour+kalman), or from the joints."""
     s = Session(root)
-    res = replay(s, build_pipelines(s, [parse_pipeline("default")]))
+    res = replay(s, build_pipelines(s, [parse_pipeline(pipeline)]))
     a = res.traces[0].arrays()
     from scara_view.evaluation.errors import tip_error_mm
 
@@ -41,6 +42,8 @@ def test_refine_plane_puts_the_tip_back_within_a_millimetre(exp_iii):
     plane_file = exp_iii / "calibration" / "plane.yaml"
     before = _tip_error_mm(exp_iii)
     assert np.mean(before) > 15
+    # The joint-space tracker's tip is forward kinematics of its angles: less hurt, still off.
+    assert np.mean(_tip_error_mm(exp_iii, "contour+joints")) > 3
     r = run(exp_iii, "--refine-plane", "-q")
     assert r.exit_code == 0, r.output
     assert "before (RMS / max)" in r.output and "not written" in r.output and "--force" in r.output
@@ -50,6 +53,7 @@ def test_refine_plane_puts_the_tip_back_within_a_millimetre(exp_iii):
     assert f"wrote {plane_file}" in r.output
     after = _tip_error_mm(exp_iii)
     assert np.mean(after) < 1.0, after
+    assert np.mean(_tip_error_mm(exp_iii, "contour+joints")) < 1.0
 
 
 def test_use_encoders_and_friendly_errors(exp_iii, tmp_path):

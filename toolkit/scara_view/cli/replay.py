@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from ..jobs import LogOptions, parse_frame_range, resolve_specs, run_replay_job, stop_on_signals
+from ..jobs.selection import specs_for_session
 from ..jobs.summary import WARN, summary_lines
 from ..pipeline.spec import PRESETS
 from ..rerun_log.blueprints import blueprint_for
@@ -75,6 +76,8 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
     rng = parse_frame_range(frames, len(session))
     if rng.note:
         click.secho(rng.note, fg="yellow", err=True)
+    # The default pipeline falls back to pixels only on an uncalibrated session (the job says so).
+    specs, _ = specs_for_session(specs, session.camera is not None and session.plane is not None)
     keys = [s.key for s in specs]
     log = LogOptions(images=log_images, undistort_every=undistort_every,
                      undistort_scale=undistort_scale)

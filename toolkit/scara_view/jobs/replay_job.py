@@ -26,7 +26,7 @@ from ..pipeline.replay import ReplayResult, build_pipelines, replay
 from ..pipeline.spec import PipelineSpec
 from ..rerun_log.frames import ReplayLogger
 from ..session.session import Session
-from .selection import FrameRange
+from .selection import FrameRange, specs_for_session
 
 
 @dataclass(frozen=True)
@@ -172,6 +172,8 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
     """
     frames = frames or FrameRange(0, len(session), 1)
     warnings = check_calibration(session)
+    specs, notes = specs_for_session(specs, session.camera is not None and session.plane is not None)
+    warnings += notes
     pipes = build_pipelines(session, specs)
     consumers = []
     logger = None

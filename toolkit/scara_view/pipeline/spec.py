@@ -87,9 +87,14 @@ PRESETS: dict[str, PipelineSpec] = {
     # the particle filter is its own tracker.
     "paper-pf": PipelineSpec("paper-pf", "hsv-particle", "none", detector_options={"preset": "paper"},
                              base="origin"),
-    # The project's default: sub-pixel contour centres, constant-velocity Kalman with a gate.
-    "default": PipelineSpec("contour+kalman", "contour", "kalman", base="fixed"),
+    # The project's default: sub-pixel contour centres (the silhouette through the lens where it
+    # is not a circle), the joint-space UKF with its gate (docs/accuracy.md says why).
+    "default": PipelineSpec("contour+joints", "contour", "joints", base="fixed"),
 }
+
+#: What the default pipeline falls back to on a session without calibration (pixels only):
+#: the joints tracker predicts the markers through the lens and the plane, so it needs both.
+UNCALIBRATED_DEFAULT = PipelineSpec("contour+kalman", "contour", "kalman", base="fixed")
 
 
 def _parse_options(text: str, where: str) -> dict:
