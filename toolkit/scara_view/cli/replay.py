@@ -77,7 +77,9 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
     if rng.note:
         click.secho(rng.note, fg="yellow", err=True)
     # The default pipeline falls back to pixels only on an uncalibrated session (the job says so).
-    specs, _ = specs_for_session(specs, session.camera is not None and session.plane is not None)
+    specs, notes = specs_for_session(specs, session.camera is not None and session.plane is not None)
+    for n in notes:
+        click.secho(f"warning: {n}", fg="yellow", err=True)
     keys = [s.key for s in specs]
     log = LogOptions(images=log_images, undistort_every=undistort_every,
                      undistort_scale=undistort_scale)
