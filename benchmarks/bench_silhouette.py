@@ -7,10 +7,12 @@ each pixel's ray hits the sphere, shaded, 2 grey levels of noise, JPEG 90)
 at field angles 0-80 degrees and six azimuths (those in view), and their
 centres measured three ways by the contour detector's candidate step:
 
-* ``image circle``: no camera given: a circle fitted to the edge in the image;
-* ``before``: what the detector did before the lens-aware fit: that circle,
-  then the centre of the cone through its edge points (`refine_limb` with the
-  camera), and the roundness test in the image;
+* ``image circle``: no camera given: a circle fitted to the edge in the image
+  (a sphere the lens squeezed is taken for a motion-smeared one there);
+* ``before``: what the detector did before the lens-aware fit (commit
+  d480fad): a circle through the steepest edge, then the centre of the cone
+  through its edge points (`refine_limb` with the camera), and the roundness
+  test in the image;
 * ``silhouette``: the cone fitted through the lens (`silhouette.fit_sphere_silhouette`),
   roundness on the tangent plane.
 
@@ -49,16 +51,17 @@ def measure(img, cam, truth, mode, size):
         strict, _ = contour.find_candidates(hsv, GREEN, (x0, y0), camera=cam, min_circularity=0.7,
                                             **kw)
     else:  # before: image roundness, circle then the cone through its points
-        saved = contour.lens_limb, contour.rough_cone
+        saved = contour.lens_limb, contour.rough_cone, contour.motion_smear
         contour.lens_limb = lambda *a, **k: None
         contour.rough_cone = lambda *a, **k: None
+        contour.motion_smear = lambda *a, **k: None
         try:
             cands, _ = contour.find_candidates(hsv, GREEN, (x0, y0), camera=cam,
                                                min_circularity=0.3, **kw)
             strict, _ = contour.find_candidates(hsv, GREEN, (x0, y0), camera=cam,
                                                 min_circularity=0.7, **kw)
         finally:
-            contour.lens_limb, contour.rough_cone = saved
+            contour.lens_limb, contour.rough_cone, contour.motion_smear = saved
     err = np.hypot(*(cands[0].uv - truth)) if cands else np.nan
     return err, not strict
 
