@@ -108,3 +108,28 @@ def test_coverage_of_a_centred_target_warns_about_edges():
     full = coverage(cam, np.stack([uu.ravel(), vv.ravel()], 1))
     assert full.cell_fraction == 1.0 and full.ring_sectors == 1.0
     assert full.warnings(cam.image_size) == []
+
+
+def test_a_view_opencv_cannot_start_is_left_out(monkeypatch):
+    """cv2.fisheye names the view whose first pose it cannot compute: that one is left out."""
+    import cv2
+
+    cam = fisheye_camera()
+    views = _views(cam)
+    real = cv2.fisheye.calibrate
+    bad = views[2].name
+
+    def calibrate(obj, img, *args, **kw):
+        # Fail like OpenCV 5.1 while the third photo is among the views.
+        bad_img = views[2].image_points
+        for k, i in enumerate(img):
+            if i.shape[0] == bad_img.shape[0] and np.allclose(i.reshape(-1, 2), bad_img):
+                raise cv2.error(f"Cannot compute the initial pose for input array {k}: "
+                                "the view is degenerate")
+        return real(obj, img, *args, **kw)
+
+    monkeypatch.setattr(cv2.fisheye, "calibrate", calibrate)
+    res = calibrate_intrinsics(views, "fisheye", cam.image_size)
+    left = [v for v in res.views if not v.used]
+    assert [v.name for v in left] == [bad] and "degenerate" in left[0].reason
+    assert abs(res.camera.K[0, 0] / cam.K[0, 0] - 1) < 0.002

@@ -326,9 +326,10 @@ def calibrate_intrinsics(views, model: str, image_size, *, keep_outliers: bool =
                 # cv2.fisheye starts every view's pose from an undistorted homography; a
                 # view near the edge of a very wide lens can defeat it ("Cannot compute the
                 # initial pose for input array N"). Leave that view out and fit the rest.
-                m = re.search(r"input array (\d+)", e.err or "")
+                text = (getattr(e, "err", None) or str(e)).strip()
+                m = re.search(r"input array (\d+)", text)
                 if m is None or int(m.group(1)) >= len(sel) or used.sum() - 1 < min_views:
-                    raise ValueError(f"the {model} calibration failed ({e.err.strip()}); check "
+                    raise ValueError(f"the {model} calibration failed ({text}); check "
                                      "the photos in the Rerun view for wrong corners") from None
                 bad = int(sel[int(m.group(1))])
                 used[bad] = False
