@@ -29,9 +29,13 @@ def _rerun_output_options(fn):
               "angles match the encoders' joint 1 (default: keep the existing plane's axes).")
 @click.option("--no-log", is_flag=True, help="Do not write a Rerun recording.")
 @click.option("--quiet", "-q", is_flag=True, help="Print only the result, not each photo.")
+@click.option("--ros-yaml", type=click.Path(dir_okay=False), metavar="FILE",
+              help="Also write the camera as a ROS camera_info YAML (the ost.yaml layout of "
+                   "camera_calibration), for ROS nodes that rectify or project.")
 @_rerun_output_options
 @friendly_errors
-def calibrate(session, force, keep_outliers, refine_plane, use_encoders, no_log, quiet, output):
+def calibrate(session, force, keep_outliers, refine_plane, use_encoders, no_log, quiet, ros_yaml,
+              output):
     """Calibrate SESSION's camera (calibration/intrinsics/*) and marker plane (calibration/plane.*).
 
     Writes calibration/camera.yaml and calibration/plane.yaml as the manifest's
@@ -48,6 +52,7 @@ def calibrate(session, force, keep_outliers, refine_plane, use_encoders, no_log,
     Examples:
       scara-view calibrate sessions/demo
       scara-view calibrate sessions/demo --force --spawn
+      scara-view calibrate sessions/demo --force --ros-yaml ost.yaml
       scara-view calibrate sessions/demo --refine-plane            # residuals only
       scara-view calibrate sessions/demo --refine-plane --force    # and write plane.yaml
     """
@@ -58,12 +63,17 @@ def calibrate(session, force, keep_outliers, refine_plane, use_encoders, no_log,
     sess = Session(session)
     if use_encoders and not refine_plane:
         raise UserError("--use-encoders applies to --refine-plane only")
+    if refine_plane and ros_yaml:
+        raise UserError("--ros-yaml writes the photo calibration's camera; --refine-plane only "
+                        "refits the plane: run them separately")
     if refine_plane:
         _refine_plane(sess, use_encoders, force, quiet)
         return
     progress = None if quiet else (lambda msg: click.echo(f"  {msg}"))
     run = calibrate_session(sess, force=force, keep_outliers=keep_outliers, progress=progress)
     click.echo(format_report(run))
+    if ros_yaml:
+        _write_ros_yaml(ros_yaml, run)
     if no_log:
         return
     from ..calibration.log import blueprint, log_calibration
@@ -76,6 +86,16 @@ def calibrate(session, force, keep_outliers, refine_plane, use_encoders, no_log,
             log_calibration(rec, run)
     except OSError as e:
         raise UserError(f"cannot write the recording: {e}") from None
+
+
+def _write_ros_yaml(path, run) -> None:
+    from ..ingest import from_camera, write_ros_yaml
+
+    if run.camera is None:
+        raise UserError(f"--ros-yaml {path}: no camera was calibrated or read, nothing to write")
+    what = "the new" if run.intrinsics is not None else "calibration/camera.yaml's"
+    write_ros_yaml(path, from_camera(run.camera, run.session.name))
+    click.echo(f"ROS camera_info: {path} ({what} {run.camera.model} camera)")
 
 
 def _refine_plane(sess, use_encoders, force, quiet):

@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from ..jobs import LogOptions, parse_frame_range, resolve_specs, run_replay_job, stop_on_signals
+from ..jobs.replay_job import check_setup
 from ..jobs.selection import specs_for_session
 from ..jobs.summary import WARN, summary_lines
 from ..pipeline.spec import PRESETS
@@ -76,7 +77,9 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
     rng = parse_frame_range(frames, len(session))
     if rng.note:
         click.secho(rng.note, fg="yellow", err=True)
-    # The default pipeline falls back to pixels only on an uncalibrated session (the job says so).
+    for w in check_setup(session):
+        click.secho(f"warning: {w}", fg="yellow", err=True)
+    # The default pipeline falls back to pixels only on an uncalibrated session.
     specs, notes = specs_for_session(specs, session.camera is not None and session.plane is not None)
     for n in notes:
         click.secho(f"warning: {n}", fg="yellow", err=True)
@@ -92,8 +95,6 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
             job = run_replay_job(session, specs, frames=rng, recording=rec, log=log,
                                  export=export, progress=lambda _: bar.update(1),
                                  should_stop=stop)
-        for w in job.warnings:
-            click.secho(f"warning: {w}", fg="yellow", err=True)
         echo_lines(summary_lines(job))
     if stop.requested:
         last = job.last_frame
