@@ -192,7 +192,9 @@ def _true_tip(j1, j2):
 
 def test_a_fixed_base_off_the_origin_is_its_running_mean(synth, off_base):
     frames, plane = off_base
-    p = Pipeline(parse_pipeline("default"), synth.manifest, synth.size, camera=synth.camera,
+    # The marker path (tip_world is the tip's world minus the base's); 30-degree reversals
+    # one second apart are beyond the joints tracker's motion model (its own test below).
+    p = Pipeline(parse_pipeline("contour+kalman"), synth.manifest, synth.size, camera=synth.camera,
                  plane=plane)
     seen = []  # where each noisy base detection lies in the calibration's world
     for i, f in enumerate(frames):
@@ -218,6 +220,21 @@ def test_a_fixed_base_off_the_origin_is_its_running_mean(synth, off_base):
         else:
             # one to four detections: their mean is within the noise (4 px ~ 2.7 mm)
             assert np.linalg.norm(est.tip_world - _true_tip(a, b)) < 3.0
+
+
+def test_the_joints_tracker_turns_the_arm_about_the_base_it_sees(synth, off_base):
+    """contour+joints on the same frames: its kinematic origin is the base's running mean."""
+    frames, plane = off_base
+    p = Pipeline(parse_pipeline("contour+joints(gate=none)"), synth.manifest, synth.size,
+                 camera=synth.camera, plane=plane)
+    for i, f in enumerate(frames):
+        est = p.step(f)
+        assert est.status == "measured", (i, {k: v.reason for k, v in est.markers.items()})
+        if i >= 4:
+            np.testing.assert_allclose(p.tracker.view.base(), OFF_MM, atol=0.15)
+            a, b = OFF_J1[i], OFF_J2[i]
+            assert np.degrees(np.abs([est.joint1 - a, est.joint2 - b])).max() < 0.15
+            assert np.linalg.norm(est.tip_world - _true_tip(a, b)) < 0.5
 
 
 def test_a_detected_base_off_the_origin_is_taken_where_it_is_seen(synth, off_base):
@@ -259,7 +276,9 @@ def _tip_beside_a_tomato(synth, gate_rig, k):
     # The tip is hidden; a tomato lies on link 2's line, k tolerances off the circle of
     # radius L2 around the elbow.
     a, b, first, tomato = gate_rig
-    p = _pipeline(synth)
+    # The geometric gate of the association, seen through a marker tracker (the joints
+    # tracker would report its model's tip pixel, not the one it was given).
+    p = _pipeline(synth, "contour+kalman")
     assert p.step(first).status == "measured"
     blob, uv = tomato(k, p.tol)
     est = p.step(synth.frame(1, a, b, hide=("tip",), blobs=[blob]))

@@ -247,3 +247,17 @@ def test_bad_options_and_binding():
 
     with pytest.raises(ValueError, match="calibration"):
         JointTracker(["elbow", "tip"]).bind(replace(ctx, plane=None))
+
+
+def test_a_jump_the_rig_makes_is_never_refused_however_short_the_interval(rig):
+    """Frames 0.2 s apart: 20 degrees is 10+ sigma of the motion model but within `jump`."""
+    t = _tracker(rig)
+    for k in range(5):
+        _step(t, 0.2 * k, _obs(rig.pixels(0.0, 0.0)))
+    states = _step(t, 1.0, _obs(rig.pixels(20 * D, -20 * D)))
+    assert states["elbow"].status == MEASURED and states["tip"].status == MEASURED
+    t = _tracker(rig, jump=0)
+    for k in range(5):
+        _step(t, 0.2 * k, _obs(rig.pixels(0.0, 0.0)))
+    states = _step(t, 1.0, _obs(rig.pixels(20 * D, -20 * D)))
+    assert states["elbow"].status == PREDICTED and "jump-too-large" in states["elbow"].reason

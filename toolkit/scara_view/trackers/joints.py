@@ -56,7 +56,10 @@ Gate, in joint space. Each observation is turned into the joint angles it
 implies (`arm_view.ArmView`: the elbow gives joint 1; elbow and tip give
 joint 2; a tip alone gives both, the solution nearer the prior) and judged
 against the prior: ``d = |wrap(q_obs - q-)| / sqrt(P-_jj)`` in sigmas of what
-the motion model lets the joint do in that time. Beyond ``gate`` sigmas the
+the motion model lets the joint do in that time. Beyond ``gate`` sigmas, and
+further than ``jump`` degrees (30 by default: the paper's rig jumps up to ~15
+degrees between frames, and a constant-rate prediction of an arm that stops
+or reverses is off by up to twice that, however short the interval), the
 observation is refused (``jump-too-large``), and beyond the manifest's
 ``[arm] joint_limits_deg`` always (``outside-joint-limits``); the prior is
 kept inside the limits too. A distractor on the right circle (the geometric
@@ -106,6 +109,7 @@ WAITING_FOR_ELBOW = "waiting-for-elbow"
 Q_DEG = 50.0        # joint acceleration spectral density, deg^2/s^3: sigma 11.5 deg over 2 s
 R_PX = 0.25         # pixel variance of a marker centre (sigma 0.5 px)
 GATE = 5.0          # sigmas
+JUMP_DEG = 30.0     # a move this small is never refused by the gate
 V0_DEG_S = 20.0     # sigma of an unknown joint rate, deg/s
 SIGMA0_DEG = 1.0    # sigma of a joint started from one observation
 ALPHA = 0.01        # Merwe sigma-point spread, in prior sigmas (times 2): see "Sigma points"
@@ -166,6 +170,9 @@ class JointTracker(Tracker):
     gate : float or None
         Joint-space gate in sigmas of the prior (default 5); None accepts
         every jump (joint limits still apply).
+    jump : float
+        Degrees a joint may always move between two frames, whatever the
+        gate says (default 30; 0: the gate alone).
     max_coast : int
         Frames a joint is predicted without an observation before it is lost.
     v0 : float
@@ -178,7 +185,7 @@ class JointTracker(Tracker):
 
     def __init__(self, markers: Sequence[str], *, q: float = Q_DEG, r: float = R_PX,
                  gate: float | None = GATE, max_coast: int = 3, v0: float = V0_DEG_S,
-                 **options):
+                 jump: float = JUMP_DEG, **options):
         super().__init__(markers, **options)
         for key, val in (("q", q), ("r", r), ("v0", v0)):
             if isinstance(val, bool) or not float(val) > 0:
@@ -187,6 +194,9 @@ class JointTracker(Tracker):
             raise ValueError(f"gate must be a positive number of sigmas or None, got {gate!r}")
         if isinstance(max_coast, bool) or int(max_coast) != max_coast or max_coast < 0:
             raise ValueError(f"max_coast must be an integer >= 0, got {max_coast!r}")
+        if isinstance(jump, bool) or not float(jump) >= 0:
+            raise ValueError(f"jump must be a number of degrees >= 0, got {jump!r}")
+        self.jump = float(np.radians(float(jump)))
         self.q = float(np.radians(np.sqrt(float(q))) ** 2)   # rad^2/s^3
         self.r = float(r)
         self.gate = None if gate is None else float(gate)
@@ -432,10 +442,11 @@ class JointTracker(Tracker):
             return self._limit_reason(j, value)
         if self.gate is None:
             return ""
-        d = abs(wrap_angle(value - xp[j])) / np.sqrt(max(Pp[j, j], 1e-18))
-        if d > self.gate:
+        move = abs(wrap_angle(value - xp[j]))
+        d = move / np.sqrt(max(Pp[j, j], 1e-18))
+        if d > self.gate and move > self.jump:
             return (f"{JUMP_TOO_LARGE}: joint {j + 1} would move {np.degrees(wrap_angle(value - xp[j])):+.1f}"
-                    f" deg, {d:.1f} sigma > gate {self.gate:g}")
+                    f" deg, {d:.1f} sigma > gate {self.gate:g} (and more than {np.degrees(self.jump):g})")
         return ""
 
     def _iterated_update(self, z_uv: dict, x0) -> None:
