@@ -30,7 +30,7 @@ def test_replay_writes_a_recording_an_export_and_a_summary(demo_replay):
     assert len(rows) == 40 and [int(x["frame"]) for x in rows] == list(range(40))
     assert {x["status"] for x in rows} <= {"measured", "predicted", "none"}
     entities = RrdReader(rrd).store().schema().entity_paths()
-    assert "/camera/image" in entities and "/joints/joint1/contour-joints" in entities
+    assert "/camera/image" in entities and "/joints/joint1/contour-kalman" in entities
 
 
 def test_replay_is_accurate_on_the_demo(demo_replay):
@@ -94,8 +94,6 @@ def test_an_uncalibrated_session_is_tracked_with_a_warning(tmp_path):
                                  "--save", str(tmp_path / "u.rrd")])
     assert r.exit_code == 0, r.output
     assert "scara-view calibrate" in r.output
-    # The default (joints) needs the calibration: it says so and tracks pixels instead.
-    assert "contour+kalman is replayed instead" in r.output
     rows = list(csv.DictReader(export.open()))
     assert {x["pipeline"] for x in rows} == {"contour+kalman"}
     assert all(x["status"] == "none" and x["joint1"] == "" for x in rows)
@@ -119,7 +117,7 @@ def test_the_readme_command_writes_the_recording_where_the_user_stands(tmp_path,
     assert r.exit_code == 0, r.output
     rrd = tmp_path / "demo-replay.rrd"
     assert f"wrote {rrd}" in r.output
-    assert "/joints/joint1/contour-joints" in RrdReader(rrd).store().schema().entity_paths()
+    assert "/joints/joint1/contour-kalman" in RrdReader(rrd).store().schema().entity_paths()
     again = CliRunner().invoke(cli, ["replay", str(DEMO), "--frames", "0:3", "--no-images"])
     assert again.exit_code == 0 and f"replaced {rrd}" in again.output
 

@@ -73,7 +73,7 @@ def test_text_report_has_the_tables_and_a_row_per_pipeline(exp_i):
     for title in ("Joint-angle error, degrees", "End-effector position error, mm", "Coverage and gaps",
                   "Gaps (runs of frames"):
         assert title in out
-    assert out.count("sim-i    paper-kf") == 3 and out.count("sim-i    contour+joints") == 3
+    assert out.count("sim-i    paper-kf") == 3 and out.count("sim-i    contour+kalman") == 3
     assert "outside view" in out
     assert "report sim-i" in r.stderr  # the progress bar goes to stderr
 
@@ -82,7 +82,7 @@ def test_csv_and_json_files_parse_back(exp_i, tmp_path):
     r = run(exp_i, "--preset", "default", "-o", tmp_path / "r.csv")
     assert r.exit_code == 0, r.output
     (row,) = list(csv.DictReader(io.StringIO((tmp_path / "r.csv").read_text())))
-    assert row["pipeline"] == "contour+joints" and 0 < float(row["coverage"]) < 1
+    assert row["pipeline"] == "contour+kalman" and 0 < float(row["coverage"]) < 1
     # the code gets -0.10 deg (MAE 0.27) and 1.8 mm on these 9 measured frames of 480x360
     assert abs(float(row["joint1_mean_deg"])) < 0.3 and float(row["joint1_mae_deg"]) < 0.5
     assert float(row["tip_mean_mm"]) < 3.0 and int(row["tip_n"]) == int(row["measured"]) == 9
@@ -103,7 +103,7 @@ def test_plots_are_written(exp_i, tmp_path):
     r = run(exp_i, "--preset", "default", "--plots", tmp_path / "plots", "--format", "csv")
     assert r.exit_code == 0, r.output
     pngs = sorted(p.name for p in (tmp_path / "plots" / "sim-i").glob("*.png"))
-    assert pngs == ["contour-joints-errors.png", "contour-joints-joints.png"]
+    assert pngs == ["contour-kalman-errors.png", "contour-kalman-joints.png"]
     assert all((tmp_path / "plots" / "sim-i" / p).read_bytes()[:4] == b"\x89PNG" for p in pngs)
 
 

@@ -79,7 +79,7 @@ def test_cone_fits_recover_the_sphere(wide):
 
 def test_a_motion_blurred_sphere_is_measured_at_mid_exposure():
     """A 34 px sphere smeared 14 px: the half-coverage edge is the mid-exposure circle."""
-    from scara_view.detectors.contour import motion_smear, refine_limb
+    from scara_view.detectors.contour import motion_smear
     from scara_view.detectors.synthetic import Sphere, textured_background
 
     size = (200, 160)
@@ -98,7 +98,7 @@ def test_a_motion_blurred_sphere_is_measured_at_mid_exposure():
     assert cands, why
     err = np.hypot(*(cands[0].uv - truth))
     assert err < 0.6, err
-    # The smear is seen, and the plain limb fit (a circle through the steepest edge) is worse.
+    # The smear is seen, and a circle through the steepest edge is worse.
     import cv2
 
     from scara_view.detectors.colour import hsv_mask
@@ -107,5 +107,7 @@ def test_a_motion_blurred_sphere_is_measured_at_mid_exposure():
     outline = max(cs, key=cv2.contourArea).reshape(-1, 2).astype(float)
     smear = motion_smear(outline)
     assert smear is not None and abs(np.degrees(smear[3]) - np.degrees(0.4)) < 5
-    plain, _, _ = refine_limb(img, smear[0], smear[1])
+    from scara_view.detectors.circle import fit_circle_consensus, limb_points
+
+    plain = fit_circle_consensus(limb_points(img, smear[0], smear[1]))[0]
     assert np.hypot(*(plain - truth)) > err

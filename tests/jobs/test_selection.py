@@ -46,24 +46,10 @@ def test_bad_frame_ranges_say_what_is_valid(text, words):
 
 
 def test_specs_are_checked_before_any_frame():
-    assert [s.name for s in resolve_specs()] == ["contour+joints"]
+    assert [s.name for s in resolve_specs()] == ["contour+kalman"]
+    assert [s.name for s in resolve_specs([], ["joints"])] == ["contour+joints"]
     assert [s.name for s in resolve_specs([], ["paper-kf", "paper-pf"])] == ["paper-kf", "paper-pf"]
     with pytest.raises(ValueError, match="available:"):
         resolve_specs(["nonesuch+kalman"])
     with pytest.raises(ValueError, match="given twice"):
-        resolve_specs(["contour+joints"], ["default"])
-
-
-def test_the_default_falls_back_to_pixels_without_a_calibration():
-    from scara_view.jobs.selection import specs_for_session
-    from scara_view.pipeline.spec import UNCALIBRATED_DEFAULT
-
-    specs = resolve_specs([], ["default", "paper-kf"])
-    same, notes = specs_for_session(specs, calibrated=True)
-    assert same == specs and notes == []
-    out, notes = specs_for_session(specs, calibrated=False)
-    assert out == [UNCALIBRATED_DEFAULT, specs[1]]
-    assert len(notes) == 1 and "needs a calibration" in notes[0] and "contour+kalman" in notes[0]
-    # A pipeline the user named keeps its tracker (and then says what is missing).
-    named = resolve_specs(["contour+joints(q=20)"])
-    assert specs_for_session(named, calibrated=False)[0] == named
+        resolve_specs(["contour+kalman"], ["default"])

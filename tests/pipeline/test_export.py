@@ -55,7 +55,7 @@ def test_export_follows_the_contract(synth, tmp_path):
     assert [int(r["frame"]) for r in rows] == [0, 1, 2]
     assert [r["file"] for r in rows] == ["f0.png", "f1.png", "f2.png"]
     assert [float(r["t"]) for r in rows] == [0.0, 1.0, 2.0]
-    assert {r["pipeline"] for r in rows} == {"contour+joints"}
+    assert {r["pipeline"] for r in rows} == {"contour+kalman"}
     assert [r["status"] for r in rows] == ["measured", "predicted", "measured"]
     for r in (rows[0], rows[2]):
         assert abs(float(r["joint1"]) - j1[0]) < np.radians(0.05)

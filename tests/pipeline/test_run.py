@@ -103,9 +103,7 @@ def test_an_unreadable_frame_is_reported_not_measured(synth):
 
 
 def test_without_calibration_pixels_are_tracked_but_no_angles(synth):
-    from scara_view.pipeline.spec import UNCALIBRATED_DEFAULT
-
-    p = Pipeline(UNCALIBRATED_DEFAULT, synth.manifest, synth.size)
+    p = Pipeline(parse_pipeline("default"), synth.manifest, synth.size)
     est = p.step(synth.frame(0, 0.2, 0.2))
     assert est.status == "none" and np.isnan(est.joint1)
     uv = synth.true_pixels(0.2, 0.2)

@@ -7,12 +7,15 @@ filling its left side, a real red sphere (a red Smartie from
 two-link arm would, a small red Smartie that never moves (a red lamp) and
 an orange one (a red-ish distractor). No green marker is in view.
 
-The tip's pixel and apparent size come from a pinhole camera and a plane
+The tip's pixel and outline come from a pinhole camera and a plane
 homography (the session's calibration): a sphere of `BALL_MM` at each
-pose's tip, projected, gives where the sprite is pasted and how large.
-The truth of a frame is the pasted sprite's centre: the centre I clicked on
-the source photo (`SPRITES`, by eye at 7x zoom) moved by the same affine
-map as its pixels.
+pose's tip, seen through the pinhole, has an ellipse for its outline (the
+cone of rays tangent to the sphere, cut by the image plane), longer along
+the radial direction the further it is off the optical axis. The sprite's
+disc (clicked by eye at 7x zoom, `SPRITES`) is mapped affinely onto that
+ellipse, as a real ball there would be drawn. The truth of a frame is where
+the sphere's centre projects (which lies slightly towards the image centre
+from the ellipse's own centre, as it does for a real ball).
 """
 
 from __future__ import annotations
@@ -24,7 +27,11 @@ import numpy as np
 
 from scara_view.geometry.camera import CameraModel
 from scara_view.geometry.kinematics import forward_kinematics
-from scara_view.geometry.marker_size import plane_points_camera, sphere_image_diameter
+from scara_view.geometry.marker_size import (
+    plane_points_camera,
+    sphere_image_diameter,
+    sphere_outline_rays,
+)
 from scara_view.geometry.plane import PlaneHomography, homography_from_pose
 from scara_view.session.calibration_files import write_camera, write_plane
 
@@ -69,23 +76,49 @@ def truth() -> tuple[np.ndarray, np.ndarray]:
     return uv, d
 
 
-def _paste(canvas, src, centre, radius, at, diameter):
-    """Paste the disc (`centre`, `radius`) of `src` at `at`, `diameter` px across (sub-pixel)."""
-    s = diameter / (2.0 * radius)
+def outlines() -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per pose, the ball's outline through the pinhole as an ellipse: ``(centre, A)``.
+
+    ``A`` (2x2) maps the unit circle onto the ellipse: ``x = centre + A (cos t, sin t)``.
+    """
+    pl = plane()
+    tips = np.array([forward_kinematics(a, b, LINKS)[1] for a, b in POSES])
+    out = []
+    for p in plane_points_camera(pl, tips):
+        pts = CAMERA.rays_to_pixel(sphere_outline_rays(p, BALL_MM / 2.0, 96))
+        (cx, cy), (w, h), ang = cv2.fitEllipse(pts.astype(np.float32))
+        t = np.radians(ang)
+        R = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+        out.append((np.array([cx, cy]), R @ np.diag([w / 2.0, h / 2.0])))
+    return out
+
+
+def _paste(canvas, src, centre, radius, at, A):
+    """Paste the disc (`centre`, `radius`) of `src` onto the ellipse ``at + A (cos, sin)``."""
+    A = np.asarray(A, dtype=np.float64)
     h, w = canvas.shape[:2]
-    r_out = int(diameter / 2) + 3
+    r_out = int(np.abs(A).sum(axis=1).max()) + 3
     x0, y0 = max(0, int(at[0]) - r_out), max(0, int(at[1]) - r_out)
     x1, y1 = min(w, int(at[0]) + r_out + 1), min(h, int(at[1]) + r_out + 1)
-    # the affine map from source to canvas pixels, in the patch's own coordinates
-    A = np.array([[s, 0.0, at[0] - x0 - s * centre[0]], [0.0, s, at[1] - y0 - s * centre[1]]])
-    warped = cv2.warpAffine(src, A, (x1 - x0, y1 - y0), flags=cv2.INTER_LINEAR,
+    # source pixel -> unit disc -> ellipse, in the patch's own coordinates
+    M = A / radius
+    t = np.array([at[0] - x0, at[1] - y0]) - M @ np.asarray(centre, dtype=np.float64)
+    warped = cv2.warpAffine(src, np.column_stack([M, t]), (x1 - x0, y1 - y0),
+                            flags=cv2.INTER_LINEAR,
                             borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
     yy, xx = np.mgrid[y0:y1, x0:x1]
-    r = np.hypot(xx - at[0], yy - at[1])
+    q = np.linalg.solve(A, np.stack([xx - at[0], yy - at[1]]).reshape(2, -1)).reshape(2, *xx.shape)
+    # distance inside the ellipse, in output pixels (the unit-disc radius times the local scale)
+    scale = float(np.sqrt(abs(np.linalg.det(A))))
+    inside = (1.0 - np.hypot(q[0], q[1])) * scale
     # A 1 px soft edge just inside the source's limb, whose outer pixels hold its white table.
-    alpha = np.clip(diameter / 2.0 - s - r, 0.0, 1.0)[..., None]
+    alpha = np.clip(inside - scale / radius, 0.0, 1.0)[..., None]
     patch = canvas[y0:y1, x0:x1]
     canvas[y0:y1, x0:x1] = (alpha * warped + (1 - alpha) * patch).astype(canvas.dtype)
+
+
+def _disc(diameter: float) -> np.ndarray:
+    return np.eye(2) * (diameter / 2.0)
 
 
 def background() -> np.ndarray:
@@ -95,8 +128,8 @@ def background() -> np.ndarray:
     img[:, :BOARD_W] = board[:, 300:300 + BOARD_W]
     smarties = cv2.imread(str(HERE / "smarties.png"))
     (c, r) = SPRITES[0]
-    _paste(img, smarties, c, r, LAMP_AT, LAMP_D)
-    _paste(img, smarties, ORANGE[0], ORANGE[1], ORANGE_AT, ORANGE_D)
+    _paste(img, smarties, c, r, LAMP_AT, _disc(LAMP_D))
+    _paste(img, smarties, ORANGE[0], ORANGE[1], ORANGE_AT, _disc(ORANGE_D))
     return img
 
 
@@ -107,10 +140,10 @@ def write_session(root: Path, *, calibrated: bool = True, clicked=(0, 6, 11)) ->
     smarties = cv2.imread(str(HERE / "smarties.png"))
     bg = background()
     uv, d = truth()
-    for i, (p, di) in enumerate(zip(uv, d, strict=True)):
+    for i, (at, A) in enumerate(outlines()):
         img = bg.copy()
         (c, r) = SPRITES[i % len(SPRITES)]
-        _paste(img, smarties, c, r, p, di)
+        _paste(img, smarties, c, r, at, A)
         cv2.imwrite(str(root / "frames" / f"f{i:02d}.jpg"), img, [cv2.IMWRITE_JPEG_QUALITY, 92])
     (root / "session.toml").write_text(MANIFEST)
     rows = ["file,marker,u,v"] + [f"f{i:02d}.jpg,tip,{uv[i, 0]:.1f},{uv[i, 1]:.1f}"

@@ -9,7 +9,6 @@ import click
 
 from ..jobs import LogOptions, parse_frame_range, resolve_specs, run_replay_job, stop_on_signals
 from ..jobs.replay_job import check_setup
-from ..jobs.selection import specs_for_session
 from ..jobs.summary import WARN, summary_lines
 from ..pipeline.spec import PRESETS
 from ..rerun_log.blueprints import blueprint_for
@@ -79,10 +78,6 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
         click.secho(rng.note, fg="yellow", err=True)
     for w in check_setup(session):
         click.secho(f"warning: {w}", fg="yellow", err=True)
-    # The default pipeline falls back to pixels only on an uncalibrated session.
-    specs, notes = specs_for_session(specs, session.camera is not None and session.plane is not None)
-    for n in notes:
-        click.secho(f"warning: {n}", fg="yellow", err=True)
     keys = [s.key for s in specs]
     log = LogOptions(images=log_images, undistort_every=undistort_every,
                      undistort_scale=undistort_scale)

@@ -200,6 +200,99 @@ def fit_circle_consensus(points, tol: float = 0.5, n_random: int = 40, seed: int
     return c, r, rms, kept
 
 
+def edge_sharpness(image: np.ndarray, centre, radius: float, directions, reach: float,
+                   inner=None, step: float = 0.5) -> np.ndarray:
+    """How steep the blob's edge is along each ray: the largest fall per pixel of its share.
+
+    On a ray from `centre`, from ``radius - reach`` to ``radius + reach``,
+    each sample is projected on the colour axis from the blob's own colour
+    ``M`` (`inner`, default the mean of the disc of ``0.4 radius`` about
+    `centre`) to the ray's background ``B`` (the mean of its last two pixels):
+    ``a = (p - B) . (M - B) / |M - B|^2``, 1 on the blob and 0 off it. The
+    sharpness is ``max(-da/dr)`` (per pixel, over a 1 px difference). A sharp
+    edge is about 0.3-1 per pixel in every direction; a sphere smeared by
+    motion over ``b`` pixels falls about ``1 / b`` per pixel along the motion
+    and stays sharp across it, which tells smear from an ellipse (a sphere off
+    a pinhole's axis, or a lentil of a marker). NaN for rays with too little
+    contrast or leaving the image.
+    """
+    import cv2
+
+    img = np.asarray(image)
+    if img.ndim == 2:
+        img = img[..., None]
+    h, w = img.shape[:2]
+    c = np.asarray(centre, dtype=np.float64).ravel()
+    if inner is None:
+        rr = max(1, int(0.4 * radius))
+        y0, x0 = int(round(c[1])), int(round(c[0]))
+        patch = img[max(0, y0 - rr):y0 + rr + 1, max(0, x0 - rr):x0 + rr + 1]
+        inner = patch.reshape(-1, img.shape[2]).mean(axis=0) if patch.size else None
+    if inner is None:
+        return np.full(len(directions), np.nan)
+    M = np.asarray(inner, dtype=np.float64).ravel()
+    dirs = np.asarray(directions, dtype=np.float64).reshape(-1, 2)
+    off = np.arange(-reach, reach + 1e-9, step)
+    r = np.maximum(radius + off, 0.0)[None, :]
+    u = c[0] + dirs[:, 0:1] * r
+    v = c[1] + dirs[:, 1:2] * r
+    ok = ((u >= 0) & (u <= w - 1) & (v >= 0) & (v <= h - 1)).all(axis=1)
+    prof = cv2.remap(img, u.astype(np.float32), v.astype(np.float32), cv2.INTER_LINEAR,
+                     borderMode=cv2.BORDER_REPLICATE).astype(np.float64).reshape(len(dirs),
+                                                                                len(off), -1)
+    B = prof[:, off >= reach - 2.0].mean(axis=1)
+    d = M[None, :] - B
+    dd = (d * d).sum(axis=1)
+    ok &= np.sqrt(dd) >= 12.0
+    a = ((prof - B[:, None, :]) * d[:, None, :]).sum(axis=2) / np.maximum(dd, 1e-9)[:, None]
+    k = max(1, int(round(1.0 / step)))
+    fall = (a[:, :-k] - a[:, k:]) / (k * step)
+    out = fall.max(axis=1)
+    out[~ok] = np.nan
+    return out
+
+
+def ellipse_residuals(points, centre, axes, angle_deg) -> np.ndarray:
+    """Approximate distances (px) of `points` from an ellipse (``cv2.fitEllipse``'s parameters).
+
+    Each point is mapped into the frame where the ellipse is the unit circle,
+    ``q = A^-1 (p - c)``; ``(|q| - 1)`` times the ellipse's mean radius is its
+    distance, to first order in the ellipse's eccentricity.
+    """
+    t = np.radians(angle_deg)
+    R = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+    A = R @ np.diag([axes[0] / 2.0, axes[1] / 2.0])
+    q = np.linalg.solve(A, (np.asarray(points, dtype=np.float64) - centre).T)
+    return (np.hypot(q[0], q[1]) - 1.0) * np.sqrt(axes[0] * axes[1]) / 2.0
+
+
+def fit_ellipse_limb(points, min_ratio: float = 1.02) -> tuple[np.ndarray, float, float] | None:
+    """The centre of a limb that is an ellipse rather than a circle: ``(centre, radius, rms)``.
+
+    A sphere off a pinhole's axis is drawn as an ellipse, longer along the
+    radial direction; without a lens model, the centre of that ellipse is
+    where a person would click. Least squares (``cv2.fitEllipseDirect``) on
+    the limb points; None when the ellipse is round within `min_ratio` (the
+    circle fits as well) or cannot be fitted. ``radius`` is ``sqrt(a b)``.
+    """
+    import cv2
+
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if len(pts) < 8:
+        return None
+    try:
+        (cx, cy), (w, h), ang = cv2.fitEllipseDirect(pts.astype(np.float32))
+    except cv2.error:
+        return None
+    if not (np.isfinite([cx, cy, w, h]).all() and min(w, h) > 0):
+        return None
+    if max(w, h) / min(w, h) < min_ratio:
+        return None
+    c = np.array([cx, cy])
+    rms = float(np.sqrt(np.mean(ellipse_residuals(pts, c, (w, h), ang) ** 2)))
+    return c, float(np.sqrt(w * h) / 2.0), rms
+
+
 def limb_points(image: np.ndarray, centre, radius, n_rays: int = 48,
                 band: float | None = None, step: float = 0.5, min_contrast: float = 12.0,
                 edge: str = "gradient", directions=None, return_index: bool = False):

@@ -86,7 +86,14 @@ from .base import (
     MarkerObservation,
     SearchHint,
 )
-from .circle import fit_circle_consensus, fit_circle_robust, limb_points, sphere_centre_pixel
+from .circle import (
+    edge_sharpness,
+    fit_circle_consensus,
+    fit_circle_robust,
+    fit_ellipse_limb,
+    limb_points,
+    sphere_centre_pixel,
+)
 from .colour import Window, hsv_mask, hysteresis_mask, search_window, to_hsv
 from .silhouette import fit_sphere_silhouette, gnomonic, rough_cone
 from .sizes import detector_diameters, union
@@ -191,6 +198,15 @@ def refine_limb(image: np.ndarray, uv, radius: float, rounds: int = 1,
         cone = sphere_centre_pixel(camera, pts[kept])
         if cone is not None and np.hypot(*(cone - c)) < 0.25 * r + 1.0:
             c = cone
+    elif pts is not None:
+        # No lens model: a sphere off the axis is an ellipse, and a circle fitted by
+        # consensus keeps one side of it. Where an ellipse fits the whole limb much better
+        # than the circle (not a limb partly hidden, where neither does), take its centre.
+        ell = fit_ellipse_limb(pts)
+        if ell is not None:
+            circle_rms = float(np.sqrt(np.mean((np.hypot(*(pts - c).T) - r) ** 2)))
+            if ell[2] < 0.5 * circle_rms and np.hypot(*(ell[0] - c)) < 0.25 * r + 1.0:
+                c, r = ell[0], ell[1]
     return c, r, used
 
 
@@ -261,6 +277,30 @@ def motion_smear(outline) -> tuple[np.ndarray, float, float, float] | None:
     angle = 0.5 * np.arctan2(2 * mu11, mu20 - mu02)
     centre = np.array([m["m10"] / m["m00"], m["m01"] / m["m00"]])
     return centre, 2.0 * np.sqrt(lmin) + 0.5, float(np.sqrt(12.0 * (lmax - lmin))), float(angle)
+
+
+def edge_is_smeared(image, centre, radius, length, angle) -> bool:
+    """Whether an elongated blob's edge is soft along its long axis and sharp across it.
+
+    Motion blur over ``b`` pixels leaves an edge that falls about ``1 / b``
+    per pixel along the motion and stays sharp across it; a sphere drawn as
+    an ellipse (off a pinhole's axis, or a lentil of a marker) is sharp all
+    round. `circle.edge_sharpness` on rays within 25 degrees of either axis:
+    smeared when the long axis's edge is less than half as steep.
+    """
+    spread = np.radians(np.linspace(-25, 25, 5))
+    along = np.concatenate([angle + spread, angle + np.pi + spread])
+    across = along + np.pi / 2
+    reach = 0.5 * length + 4.0
+
+    def dirs(t):
+        return np.column_stack([np.cos(t), np.sin(t)])
+
+    sa = edge_sharpness(image, centre, radius + 0.5 * length, dirs(along), reach)
+    sc = edge_sharpness(image, centre, radius, dirs(across), reach)
+    if np.isfinite(sa).sum() < 3 or np.isfinite(sc).sum() < 3:
+        return True  # cannot tell: keep the smear model (the blob is elongated)
+    return bool(np.nanmedian(sa) < 0.5 * np.nanmedian(sc))
 
 
 def refine_blurred(image, centre, radius, length, angle, camera=None, rounds: int = 2
@@ -463,6 +503,8 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
                 uv, r = fit["uv"], fit["radius_px"]
             else:
                 smear = motion_smear(c.reshape(-1, 2).astype(np.float64) + off)
+                if smear is not None and not edge_is_smeared(image, *smear):
+                    smear = None  # elongated but sharp: an ellipse (off a pinhole's axis)
                 if smear is not None:
                     uv, r = refine_blurred(image, *smear, camera=camera)
                 else:

@@ -28,7 +28,7 @@ from ..rerun_log.frames import ReplayLogger
 from ..session.calibration_files import plane_rms_problem
 from ..session.session import Session
 from ..tune.sanity import for_session as colour_sanity
-from .selection import FrameRange, specs_for_session
+from .selection import FrameRange
 
 
 @dataclass(frozen=True)
@@ -186,8 +186,6 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
     """
     frames = frames or FrameRange(0, len(session), 1)
     warnings = check_setup(session)
-    specs, notes = specs_for_session(specs, session.camera is not None and session.plane is not None)
-    warnings += notes
     pipes = build_pipelines(session, specs)
     consumers = []
     logger = None

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from .. import plugins
-from ..pipeline.spec import PRESETS, UNCALIBRATED_DEFAULT, PipelineSpec, parse_pipeline
+from ..pipeline.spec import PipelineSpec, parse_pipeline
 
 
 @dataclass(frozen=True)
@@ -121,23 +121,3 @@ def resolve_specs(pipelines: Sequence[str] = (), presets: Sequence[str] = (),
     if len(set(keys)) != len(keys):
         raise ValueError(f"the same pipeline is given twice: {', '.join(keys)}")
     return specs
-
-
-def specs_for_session(specs: Sequence[PipelineSpec], calibrated: bool
-                      ) -> tuple[list[PipelineSpec], list[str]]:
-    """The pipelines to run on a session, and a note for each one changed.
-
-    The default pipeline's tracker (``joints``) needs a calibration; on a
-    session without one the default falls back to `UNCALIBRATED_DEFAULT`
-    (markers tracked in pixels, as before any calibration). A pipeline the
-    user named keeps its tracker: the pipeline then says what is missing.
-    """
-    out, notes = [], []
-    for spec in specs:
-        if not calibrated and spec == PRESETS["default"]:
-            out.append(UNCALIBRATED_DEFAULT)
-            notes.append(f"the default pipeline {spec.name} needs a calibration: "
-                         f"{UNCALIBRATED_DEFAULT.name} is replayed instead")
-        else:
-            out.append(spec)
-    return out, notes

@@ -88,13 +88,14 @@ PRESETS: dict[str, PipelineSpec] = {
     "paper-pf": PipelineSpec("paper-pf", "hsv-particle", "none", detector_options={"preset": "paper"},
                              base="origin"),
     # The project's default: sub-pixel contour centres (the silhouette through the lens where it
-    # is not a circle), the joint-space UKF with its gate (docs/accuracy.md says why).
-    "default": PipelineSpec("contour+joints", "contour", "joints", base="fixed"),
+    # is not a circle), a constant-velocity Kalman filter per marker with its gate. It measures a
+    # marker on its own (a tip with no base or elbow in view), with or without a calibration, and
+    # its angles do not take a plane's error (docs/accuracy.md says why it stays the default).
+    "default": PipelineSpec("contour+kalman", "contour", "kalman", base="fixed"),
+    # The joint-space UKF: a little more accurate on a calibrated rig whose base and elbow are in
+    # view and whose plane is right (refined); it needs the calibration.
+    "joints": PipelineSpec("contour+joints", "contour", "joints", base="fixed"),
 }
-
-#: What the default pipeline falls back to on a session without calibration (pixels only):
-#: the joints tracker predicts the markers through the lens and the plane, so it needs both.
-UNCALIBRATED_DEFAULT = PipelineSpec("contour+kalman", "contour", "kalman", base="fixed")
 
 
 def _parse_options(text: str, where: str) -> dict:
