@@ -23,3 +23,27 @@ def test_simulate_errors_are_one_line(tmp_path):
     assert "--force" in r.output and "Traceback" not in r.output
     r = CliRunner().invoke(cli, ["simulate", str(tmp_path / "t"), "--size", "big"])
     assert r.exit_code == 2 and "WIDTHxHEIGHT" in r.output
+
+
+def test_simulate_writes_encoders_with_a_known_offset_and_shift(tmp_path):
+    import numpy as np
+
+    args = ["-e", "wander", "-n", "3", "--size", "96x72", "--intrinsics-photos", "0"]
+    r = CliRunner().invoke(cli, ["simulate", str(tmp_path / "a"), *args])
+    assert r.exit_code == 0, r.output
+    r = CliRunner().invoke(cli, ["simulate", str(tmp_path / "b"), *args, "--encoder-time-shift",
+                                 "0.3", "--encoder-offset-deg", "2.0,-1.5", "--encoder-rate", "10"])
+    assert r.exit_code == 0, r.output
+    a, b = Session(tmp_path / "a"), Session(tmp_path / "b")
+    # b's encoders, read 0.3 s later and less the offsets, are a's (within a count).
+    qa = a.encoders.at(a.times)
+    qb = b.encoders.at(b.times + 0.3) - np.radians([2.0, -1.5])
+    assert np.abs(qa - qb).max() < 2 * np.pi / 2000 * 1.01
+    assert abs(np.median(np.diff(b.encoders.t)) - 0.1) < 1e-6
+    assert "encoder offset +2/-1.5 deg" in b.manifest.description
+
+
+def test_simulate_turns_away_a_bad_encoder_offset(tmp_path):
+    r = CliRunner().invoke(cli, ["simulate", str(tmp_path / "s"), "-n", "2", "--size", "64x48",
+                                 "--encoder-offset-deg", "2"])
+    assert r.exit_code == 2 and "DEG1,DEG2" in r.output and "Traceback" not in r.output

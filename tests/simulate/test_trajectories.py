@@ -42,3 +42,22 @@ def test_motion_passes_through_the_frames_and_encoders_interpolate_back():
     ang = counts * 2 * np.pi / 2000
     interp = np.stack([np.interp(t, te, ang[:, j]) for j in range(2)], 1)
     assert np.abs(interp - q).max() < np.deg2rad(0.25)
+
+
+@pytest.mark.parametrize("shift", [0.15, -0.4])
+def test_encoders_with_a_known_offset_and_clock_shift(shift):
+    q = experiment_poses("wander", 12, np.random.default_rng(3))
+    t = frame_times(12, 0.5, np.random.default_rng(0))
+    m = Motion(t, q)
+    off = np.radians([2.0, -1.5])
+    te, counts = encoder_samples(m, offset_rad=off, time_shift_s=shift, rate_hz=5.0,
+                                 jitter_s=0.05, rng=np.random.default_rng(1))
+    assert np.all(np.diff(te) > 0)
+    # The log covers every frame on its own clock, t + shift.
+    assert te[0] < t[0] + shift and te[-1] > t[-1] + shift
+    ang = counts * 2 * np.pi / 2000
+    # A sample stamped s + shift holds the angle at s, plus the offset.
+    true_s = te - shift
+    np.testing.assert_allclose(ang, m.at(true_s) + off, atol=np.pi / 2000 + 1e-12)
+    steps = np.diff(te)
+    assert steps.min() > 0.2 - 2 * 0.05 - 1e-9 and steps.max() < 0.2 + 2 * 0.05 + 1e-9

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 
 import click
@@ -17,6 +18,16 @@ def _size(ctx, param, value):
     if w < 32 or h < 32:
         raise click.BadParameter(f"{value!r} is too small (at least 32x32)")
     return w, h
+
+
+def _pair(ctx, param, value):
+    try:
+        a, b = (float(v) for v in value.split(","))
+    except ValueError:
+        raise click.BadParameter(f"{value!r} is not two numbers DEG1,DEG2, e.g. 2.0,-1.5") from None
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise click.BadParameter(f"{value!r}: the offsets must be finite")
+    return a, b
 
 
 @click.command("simulate")
@@ -50,17 +61,32 @@ def _size(ctx, param, value):
               show_default=True, help="Frame image format (JPEG quality 90).")
 @click.option("--photo-format", type=click.Choice(["png", "jpg"]), default="png", show_default=True,
               help="Calibration photo format (JPEG quality 95: smaller, as a camera writes them).")
+@click.option("--encoder-offset-deg", "encoder_offset", callback=_pair, default="0,0",
+              show_default=True, metavar="DEG1,DEG2",
+              help="The encoders read DEG1, DEG2 degrees more than the true angles (a zero that "
+                   "differs from the vision zero); `report` should find them again.")
+@click.option("--encoder-time-shift", type=float, default=0.0, show_default=True, metavar="S",
+              help="encoders.csv's clock runs S seconds ahead of the frames' (a latency; "
+                   "negative: behind); `report` should find S again.")
+@click.option("--encoder-rate", type=click.FloatRange(min=0, min_open=True), default=20.0,
+              show_default=True, metavar="HZ", help="Encoder sample rate.")
+@click.option("--encoder-jitter", type=click.FloatRange(min=0), default=0.0, show_default=True,
+              metavar="S", help="Jitter of the encoder sample times (uniform, up to S seconds; "
+                                "at most 0.45 of a sample interval).")
 @click.option("--name", default=None, help="Session name (default sim-<experiment>).")
 @click.option("--force", is_flag=True, help="Overwrite the session files in a non-empty OUT.")
 @friendly_errors
 def simulate(out, experiment, n_frames, size, seed, lens, fps, distractors, plane_offset,
-             plane_target, calibration, intrinsics_photos, image_format, photo_format, name, force):
+             plane_target, calibration, intrinsics_photos, image_format, photo_format,
+             encoder_offset, encoder_time_shift, encoder_rate, encoder_jitter, name, force):
     """Render a session of the paper's SCARA rig into OUT, with the truth in OUT/truth/.
 
     \b
     Examples:
       scara-view simulate /tmp/exp-i --experiment i --frames 40
       scara-view simulate /tmp/wander -e wander --size 960x720 --distractors --calibration truth
+      scara-view simulate /tmp/shifted -e wander --calibration truth --encoder-time-shift 0.15 \
+          --encoder-offset-deg 2.0,-1.5
     """
     from ..simulate.writer import write_session
 
@@ -69,7 +95,9 @@ def simulate(out, experiment, n_frames, size, seed, lens, fps, distractors, plan
         out, experiment=experiment, n_frames=n_frames, size=size, seed=seed, lens=lens, fps=fps,
         distractors=distractors, plane_offset_mm=plane_offset, plane_target_kind=plane_target,
         calibration=calibration, image_format=image_format, photo_format=photo_format,
-        n_intrinsics=intrinsics_photos,
-        name=name, force=force, progress=lambda msg: click.echo(msg, err=True),
+        n_intrinsics=intrinsics_photos, encoder_offset_deg=encoder_offset,
+        encoder_time_shift_s=encoder_time_shift, encoder_hz=encoder_rate,
+        encoder_jitter_s=encoder_jitter, name=name, force=force,
+        progress=lambda msg: click.echo(msg, err=True),
     )
     click.echo(f"session {path}: {n_frames} frames in {time.perf_counter() - t0:.1f} s")

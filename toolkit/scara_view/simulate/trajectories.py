@@ -113,20 +113,39 @@ class Motion:
 
 
 def encoder_samples(motion: Motion, counts_per_rev=(2000, 2000), rate_hz: float = 20.0,
-                    margin_s: float = 0.25):
-    """Quantized encoder readings covering the frames.
+                    margin_s: float = 0.25, *, offset_rad=(0.0, 0.0), time_shift_s: float = 0.0,
+                    jitter_s: float = 0.0, rng: np.random.Generator | None = None):
+    """Quantized encoder readings covering the frames, as an encoder log would hold them.
 
-    ``counts = round(angle * counts_per_rev / (2 pi))``, sampled every
-    ``1 / rate_hz`` s from ``margin_s`` before the first frame to after the last.
+    The encoders are read at true times ``s_i`` every ``1 / rate_hz`` s (plus
+    a uniform jitter of up to `jitter_s`, kept below half a sample interval),
+    from ``margin_s + |time_shift_s|`` before the first frame to as long after
+    the last, and logged as::
+
+        t_i      = s_i + time_shift_s                             (the encoders' clock)
+        counts_i = round((angle(s_i) + offset_rad) counts_per_rev / (2 pi))
+
+    so a reader that aligns them must find a time offset of `time_shift_s`
+    (encoder clock minus frame clock) and an angle offset of `offset_rad`
+    (encoder minus true angle).
 
     Returns
     -------
     t : (N,) ndarray
+        Logged times (the encoders' clock).
     counts : (N, 2) int ndarray
     """
-    t0 = float(motion.times[0]) - margin_s
-    t1 = float(motion.times[-1]) + margin_s
-    t = np.arange(t0, t1 + 0.5 / rate_hz, 1.0 / rate_hz)
-    q = motion.at(t)
+    if not rate_hz > 0:
+        raise ValueError(f"encoder rate must be positive, got {rate_hz}")
+    step = 1.0 / rate_hz
+    margin = max(margin_s, step) + abs(time_shift_s)
+    t0 = float(motion.times[0]) - margin
+    t1 = float(motion.times[-1]) + margin
+    s = np.arange(t0, t1 + 0.5 * step, step)
+    if jitter_s > 0:
+        j = min(jitter_s, 0.45 * step)
+        rng = rng if rng is not None else np.random.default_rng(0)
+        s = s + rng.uniform(-j, j, s.size)
+    q = motion.at(s) + np.asarray(offset_rad, dtype=np.float64)
     counts = np.round(q * np.asarray(counts_per_rev, dtype=np.float64) / (2 * np.pi))
-    return t, counts.astype(np.int64)
+    return s + time_shift_s, counts.astype(np.int64)

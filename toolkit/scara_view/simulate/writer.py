@@ -6,7 +6,9 @@ Layout written by `write_session`::
       session.toml              manifest (HSV ranges that contain the rendered paint)
       frames/frame_0000.jpg     raw frames (or .png)
       frames.csv                file,t
-      encoders.csv              t,joint1_counts,joint2_counts (2000 counts/rev, 20 Hz)
+      encoders.csv              t,joint1_counts,joint2_counts (2000 counts/rev, 20 Hz by
+                                default; optionally offset in angle and in time, see
+                                `trajectories.encoder_samples`)
       annotations.csv           file,marker,u,v: clicks with human noise, visible markers only
       calibration/intrinsics/   ChArUco photos through the same lens
       calibration/plane.png     the plane target lying in (or below) the marker plane
@@ -202,7 +204,9 @@ def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 14
                   image_format: str = "jpg", n_intrinsics: int = 14, name: str | None = None,
                   force: bool = False, rig: Rig | None = None,
                   progress: Callable[[str], None] | None = None,
-                  photo_format: str = "png") -> Path:
+                  photo_format: str = "png", encoder_offset_deg=(0.0, 0.0),
+                  encoder_time_shift_s: float = 0.0, encoder_hz: float = ENCODER_HZ,
+                  encoder_jitter_s: float = 0.0) -> Path:
     """Render a session of the rig and write it as a session folder.
 
     Parameters
@@ -238,6 +242,17 @@ def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 14
         Called with a one-line message as the work proceeds.
     photo_format : {'png', 'jpg'}
         Format of the calibration photos (JPEG at quality 95).
+    encoder_offset_deg : (float, float)
+        Constant angle offsets of the encoders (encoder minus true angle),
+        as a real rig's encoder zero differs from the vision zero.
+    encoder_time_shift_s : float
+        Shift of the encoders' clock against the frames' (encoder time minus
+        frame time of the same instant), as a real rig's latency makes it.
+    encoder_hz : float
+        Encoder sample rate.
+    encoder_jitter_s : float
+        Uniform jitter of the encoder sample times (at most 0.45 of a sample
+        interval).
 
     Returns
     -------
@@ -256,6 +271,15 @@ def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 14
         raise ValueError(f"format {image_format!r} is not one of {', '.join(FORMATS)}")
     if not np.isfinite(plane_offset_mm) or plane_offset_mm < 0:
         raise ValueError(f"plane offset must be >= 0 mm, got {plane_offset_mm}")
+    enc_offset = np.asarray(encoder_offset_deg, dtype=np.float64).reshape(-1)
+    if enc_offset.shape != (2,) or not np.isfinite(enc_offset).all():
+        raise ValueError(f"encoder offset must be two numbers (degrees), got {encoder_offset_deg!r}")
+    if not np.isfinite(encoder_time_shift_s):
+        raise ValueError(f"encoder time shift must be a number, got {encoder_time_shift_s!r}")
+    if not (np.isfinite(encoder_hz) and encoder_hz > 0):
+        raise ValueError(f"encoder rate must be positive, got {encoder_hz!r}")
+    if not (np.isfinite(encoder_jitter_s) and encoder_jitter_s >= 0):
+        raise ValueError(f"encoder jitter must be >= 0 s, got {encoder_jitter_s!r}")
     out = Path(out)
     rig = rig or Rig()
     if plane_offset_mm >= -rig.table_z_mm:
@@ -308,9 +332,15 @@ def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 14
 
     _write_csv(out / "frames.csv", ["file", "t"], frame_rows)
     _write_csv(out / "annotations.csv", ["file", "marker", "u", "v"], ann_rows)
-    te, counts = encoder_samples(motion, COUNTS_PER_REV, ENCODER_HZ)
+    te, counts = encoder_samples(motion, COUNTS_PER_REV, encoder_hz,
+                                 offset_rad=np.radians(enc_offset),
+                                 time_shift_s=float(encoder_time_shift_s),
+                                 jitter_s=float(encoder_jitter_s),
+                                 rng=np.random.default_rng([seed, 7]))
+    default_clock = encoder_jitter_s == 0 and encoder_time_shift_s == 0 and encoder_hz == ENCODER_HZ
+    tfmt = ".3f" if default_clock else ".5f"
     _write_csv(out / "encoders.csv", ["t", "joint1_counts", "joint2_counts"],
-               [[f"{a:.3f}", int(c[0]), int(c[1])] for a, c in zip(te, counts, strict=True)])
+               [[format(a, tfmt), int(c[0]), int(c[1])] for a, c in zip(te, counts, strict=True)])
 
     calib = write_calibration_photos(out, scene, np.random.default_rng([seed, 6]),
                                      n_intrinsics, plane, progress=say, photo_format=photo_format)
@@ -347,6 +377,13 @@ def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 14
 
     desc = (f"simulated experiment {experiment}: {n_frames} frames {camera.width}x{camera.height}, "
             f"{lens} lens, seed {seed}" + (", distractors" if distractors else ""))
+    if enc_offset.any():
+        desc += f", encoder offset {enc_offset[0]:+g}/{enc_offset[1]:+g} deg"
+    if encoder_time_shift_s:
+        desc += f", encoder clock {encoder_time_shift_s:+g} s"
+    if encoder_hz != ENCODER_HZ or encoder_jitter_s:
+        desc += f", encoders at {encoder_hz:g} Hz" + (
+            f" +-{encoder_jitter_s:g} s" if encoder_jitter_s else "")
     text = manifest_text(name or f"sim-{experiment}", desc, lens, fps, rig, INTRINSICS_TARGET,
                          plane, calib["plane_extra"])
     (out / "session.toml").write_text(text, encoding="utf-8")
