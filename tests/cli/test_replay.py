@@ -53,6 +53,32 @@ def test_replay_is_accurate_on_the_demo(demo_replay):
     assert mae.max() < 0.3, mae  # calibrated from the session's own photos, with distractors
 
 
+def test_joint1_stays_measured_while_the_tip_is_out_of_view(demo_replay):
+    """Issue 10: joint 1 needs only base and elbow; joint 2 is never measured without the tip."""
+    import numpy as np
+
+    _, _, export = demo_replay
+    truth = {r["file"]: r for r in csv.DictReader((DEMO / "truth" / "frames.csv").open())}
+    tip_out = []
+    for row in csv.DictReader(export.open()):
+        t = truth[row["file"]]
+        err = np.nan
+        if t["visible_base"] == "1" and t["visible_elbow"] == "1":
+            assert row["status_joint1"] == "measured", row["frame"]
+            err = abs(np.degrees(float(row["joint1"]) - float(t["joint1"])))
+            assert err < 0.3, row["frame"]  # as accurate as anywhere (calibrated from photos)
+        if t["visible_tip"] == "0":
+            tip_out.append(int(row["frame"]))
+            assert row["status_joint2"] != "measured" and row["status"] != "measured", row
+            assert row["joint2"] == "" or row["status_joint2"] == "predicted"
+            if t["visible_elbow"] == "1":
+                assert err < 0.1, row["frame"]
+        # status keeps its meaning: both joints measured
+        both = row["status_joint1"] == row["status_joint2"] == "measured"
+        assert (row["status"] == "measured") == both
+    assert {11, 12} <= set(tip_out)
+
+
 def test_compare_runs_the_papers_pipelines_side_by_side(tmp_path):
     rrd = tmp_path / "cmp.rrd"
     r = CliRunner().invoke(cli, ["compare", str(DEMO), "--frames", "0:6", "--save", str(rrd),

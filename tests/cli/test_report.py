@@ -39,20 +39,22 @@ def truth_rows(session):
         return list(csv.DictReader(fh))
 
 
+def cut(t, marker, size=(2 * W, 2 * H)) -> bool:
+    """The marker's disc crosses the image edge (its centre may be inside)."""
+    u, v, rad = (float(t[f"{k}_{marker}"]) for k in ("u", "v", "radius_px"))
+    w, h = size
+    return u - rad < -0.5 or v - rad < -0.5 or u + rad > w - 0.5 or v + rad > h - 0.5
+
+
 def test_acceptance_out_of_view_gaps_on_experiment_i(exp_i_960):
     """Gaps exactly where the tip leaves the view, cause 'outside view', none elsewhere (default)."""
     r = run(exp_i_960, "--preset", "default", "--format", "json")
     assert r.exit_code == 0, r.output
     (row,) = json.loads(r.stdout)["rows"]
     truth = truth_rows(exp_i_960)
-    w, h = 2 * W, 2 * H
     invisible = {int(t["frame"]) for t in truth if t["visible_tip"] == "0"}
     # A tip whose centre is in view but whose disc is cut by the image edge may be missed too.
-    cut = set()
-    for t in truth:
-        u, v, rad = float(t["u_tip"]), float(t["v_tip"]), float(t["radius_px_tip"])
-        if u - rad < -0.5 or v - rad < -0.5 or u + rad > w - 0.5 or v + rad > h - 0.5:
-            cut.add(int(t["frame"]))
+    cut_tip = {int(t["frame"]) for t in truth if cut(t, "tip")}
     assert invisible, "experiment i must take the tip out of view"
     gap_frames = set()
     for g in row["gaps"]:
@@ -62,7 +64,7 @@ def test_acceptance_out_of_view_gaps_on_experiment_i(exp_i_960):
         assert frames & invisible, f"gap {g} where the tip is in view"
         assert "tip" in g["missing"] and "tip" in g["out_of_view"]
     assert invisible <= gap_frames
-    assert gap_frames <= invisible | cut
+    assert gap_frames <= invisible | cut_tip
     assert row["coverage"] == pytest.approx(1 - len(gap_frames) / len(truth))
 
 
@@ -71,9 +73,10 @@ def test_text_report_has_the_tables_and_a_row_per_pipeline(exp_i):
     assert r.exit_code == 0, r.output
     out = r.stdout
     for title in ("Joint-angle error, degrees", "End-effector position error, mm", "Coverage and gaps",
-                  "Gaps (runs of frames"):
+                  "Gaps per joint (runs of frames"):
         assert title in out
-    assert out.count("sim-i    paper-kf") == 3 and out.count("sim-i    contour+kalman") == 3
+    # a row in each error table, three coverage rows (joint1, joint2, both)
+    assert out.count("sim-i    paper-kf") == 5 and out.count("sim-i    contour+kalman") == 5
     assert "outside view" in out
     assert "report sim-i" in r.stderr  # the progress bar goes to stderr
 
@@ -139,3 +142,41 @@ def test_a_session_without_calibration_says_to_calibrate(exp_i, tmp_path):
 def test_an_unknown_pipeline_lists_the_valid_names(exp_i):
     r = run(exp_i, "-p", "nosuch+kalman")
     assert r.exit_code == 2 and "available" in r.output
+
+
+def test_acceptance_joint1_through_the_tip_gaps_on_experiment_i(exp_i_960, tmp_path):
+    """Issue 10: joint 1 measured wherever base and elbow are, joint 2 never without the tip."""
+    import numpy as np
+
+    export = tmp_path / "est.csv"
+    r = CliRunner().invoke(cli, ["replay", str(exp_i_960), "--no-images", "--save",
+                                 str(tmp_path / "r.rrd"), "--export", str(export)])
+    assert r.exit_code == 0, r.output
+    truth = {int(t["frame"]): t for t in truth_rows(exp_i_960)}
+    rows = list(csv.DictReader(export.open()))
+    tip_out_elbow_in = 0
+    for row in rows:
+        t = truth[int(row["frame"])]
+        # An elbow whose disc the image edge cuts is not a circle: the detector may miss it
+        # (as the tip in the test above); joint 1 is then not measured, and says why.
+        if t["visible_base"] == "1" and t["visible_elbow"] == "1" and not cut(t, "elbow"):
+            assert row["status_joint1"] == "measured", row["frame"]
+            err = abs(np.degrees(float(row["joint1"]) - float(t["joint1"])))
+            # 960x720 with 3 px of motion blur: a few frames are off by up to 0.3 degree
+            # whatever the tip does; where the tip is out, joint 1 comes from base and elbow alone.
+            assert err < (0.1 if t["visible_tip"] == "0" else 0.5), row["frame"]
+            tip_out_elbow_in += t["visible_tip"] == "0"
+        if t["visible_tip"] == "0":
+            assert row["status_joint2"] != "measured", row["frame"]
+    assert tip_out_elbow_in >= 2, "the session must take the tip out with the elbow in view"
+    # The report's joint-1 gaps are only where the elbow left the view; joint 2's cover the tip's.
+    r = run(exp_i_960, "--preset", "default", "--format", "json")
+    (row,) = json.loads(r.stdout)["rows"]
+    j1, j2 = row["joints"]["joint1"], row["joints"]["joint2"]
+    elbow_out = {f for f, t in truth.items() if t["visible_elbow"] == "0" or cut(t, "elbow")}
+    for g in j1["gaps"]:
+        assert set(range(g["first"], g["last"] + 1)) <= elbow_out and "tip" not in g["missing"]
+    tip_out = {f for f, t in truth.items() if t["visible_tip"] == "0"}
+    assert tip_out <= {f for g in j2["gaps"] for f in range(g["first"], g["last"] + 1)}
+    assert j1["coverage"] > j2["coverage"] == pytest.approx(row["coverage"])
+    assert row["joint1_deg"]["n"] > row["joint2_deg"]["n"]

@@ -65,3 +65,14 @@ def test_gaps_change_the_picture(tmp_path, series):
 def test_safe_name():
     assert safe_name("contour(min_area=4)+kalman") == "contour-min_area-4-kalman"
     assert safe_name("///") == "x"
+
+
+def test_each_joint_is_drawn_with_its_own_status_and_gaps(tmp_path, series):
+    t, status, est, tip, enc, gaps = series
+    js = np.stack([np.full(len(t), "measured", dtype=object), status], axis=1)
+    est1 = est.copy()
+    est1[20:22, 0] = enc[20:22, 0]  # joint 1 measured where joint 2 is not
+    per = plot_errors(t, js, est1, tip, enc, (350, 260), tmp_path / "per.png",
+                      gaps={"joint1": [], "joint2": gaps})
+    both = plot_errors(t, status, est1, tip, enc, (350, 260), tmp_path / "both.png", gaps=gaps)
+    assert per.read_bytes() != both.read_bytes()

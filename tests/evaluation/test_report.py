@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from scara_view.evaluation.gaps import trace_gaps
+from scara_view.evaluation.gaps import joint_gaps, trace_gaps
 from scara_view.evaluation.report import (
     FORMATS,
     ReportRow,
@@ -18,37 +18,53 @@ from scara_view.evaluation.report import (
     format_text,
 )
 from scara_view.evaluation.summary import summarize
-from scara_view.geometry.kinematics import forward_kinematics
+from scara_view.geometry.kinematics import JOINT_ROLES, forward_kinematics
 from scara_view.pipeline.replay import PipelineTrace
 
 L = (350.0, 260.0)
 
 
+ROLES = {"base": "base", "elbow": "elbow", "tip": "tip"}
+
+
 def make_row(session, pipeline, offsets_deg, status, reasons=None, has_encoders=True, seed=0):
-    """A row from a hand-built trace: estimate = encoder + offsets, tip from FK of the estimate."""
+    """A row from a hand-built trace: estimate = encoder + offsets, tip from FK of the estimate.
+
+    A marker with a reason in a frame is lost there; each joint is ``none`` where
+    a marker it needs is lost (joint 1: base, elbow), else the frame's `status`.
+    """
     rng = np.random.default_rng(seed)
     n = len(status)
     enc = np.stack([np.linspace(-1, 1, n), rng.uniform(-0.5, 0.5, n)], axis=1)
     est = enc + np.radians(np.asarray(offsets_deg, dtype=float))
-    est[np.asarray(status) == "none"] = np.nan
-    _, tip = forward_kinematics(est[:, 0], est[:, 1], L)
     tr = PipelineTrace(pipeline, pipeline)
     reasons = reasons or {}
     for i in range(n):
+        lost = set(reasons.get(i, {}))
+        js = tuple("none" if lost & set(JOINT_ROLES[j]) or status[i] == "none" and j == "joint2"
+                   else ("measured" if status[i] != "predicted" else "predicted")
+                   for j in JOINT_ROLES)
+        if js[0] == "none":
+            est[i, 0] = np.nan
+        if js[1] == "none":
+            est[i, 1] = np.nan
         tr.frames.append(i)
         tr.t.append(float(i))
         tr.status.append(status[i])
+        tr.joint_status.append(js)
         tr.joints.append(tuple(est[i]))
-        tr.tip.append(tuple(tip[i]))
         for m in ("base", "elbow", "tip"):
             r = reasons.get(i, {}).get(m)
             tr.marker_status.setdefault(m, []).append("measured" if r is None else "lost")
             tr.marker_reason.setdefault(m, []).append(r or "")
+    _, tip = forward_kinematics(est[:, 0], est[:, 1], L)
+    tr.tip = [tuple(x) for x in tip]
     a = tr.arrays()
     if not has_encoders:
         enc = np.full_like(enc, np.nan)
-    s = summarize(pipeline, a["status"], a["joints"], a["tip"], enc, L)
-    return ReportRow(session, pipeline, s, tuple(trace_gaps(tr)), has_encoders)
+    s = summarize(pipeline, a["status"], a["joints"], a["tip"], enc, L, joint_status=a["joint_status"])
+    jg = {j: tuple(joint_gaps(tr, j, ROLES)) for j in JOINT_ROLES}
+    return ReportRow(session, pipeline, s, tuple(trace_gaps(tr)), has_encoders, joint_gaps=jg)
 
 
 @pytest.fixture
@@ -85,7 +101,7 @@ def test_json_parses_back_with_the_gaps(rows):
     r0 = d["rows"][0]
     assert r0["session"] == "exp-i" and r0["coverage"] == pytest.approx(0.8)
     assert r0["joint1_deg"]["mean"] == pytest.approx(rows[0].summary.joint1.mean)
-    assert r0["joint1_deg"]["n"] == 8
+    assert r0["joint1_deg"]["n"] == 10 and r0["joint2_deg"]["n"] == 8  # the tip was lost twice
     (g,) = r0["gaps"]
     got = (g["first"], g["last"], g["length"], g["cause"], g["missing"])
     assert got == (3, 4, 2, "outside view", ["tip"])
@@ -95,9 +111,12 @@ def test_json_parses_back_with_the_gaps(rows):
 
 def test_the_paper_mean_is_signed_and_matches_the_hand_numbers(rows):
     s = rows[0].summary
-    measured = [0, 1, 2, 5, 6, 7, 8, 9]
-    j1 = np.array([1.0, 2.0, 3.0, 0, 0, 1.0, 2.0, 1.5, 0.5, 2.5])[measured]
+    # Joint 1 needs no tip: measured in all 10 frames; joint 2 in the 8 with the tip.
+    j1 = np.array([1.0, 2.0, 3.0, 0, 0, 1.0, 2.0, 1.5, 0.5, 2.5])
     assert s.joint1.mean == pytest.approx(j1.mean()) and s.joint1.std == pytest.approx(j1.std(ddof=1))
+    measured = [0, 1, 2, 5, 6, 7, 8, 9]
+    j2 = np.array([-2.0, -1.0, 0.0, 0, 0, 1.0, 2.0, -0.5, 0.5, 1.0])[measured]
+    assert s.joint2.mean == pytest.approx(j2.mean()) and s.joint2.n == 8 and s.tip_mm.n == 8
 
 
 def test_text_has_aligned_columns_and_every_row(rows):
@@ -121,12 +140,13 @@ def test_text_has_aligned_columns_and_every_row(rows):
 def test_markdown_tables_have_one_cell_per_header(rows):
     md = format_markdown(rows)
     table_lines = [x for x in md.splitlines() if x.startswith("|")]
-    assert len(table_lines) == 3 * (2 + len(rows))
-    for block in range(3):
-        part = table_lines[block * 5:(block + 1) * 5]
+    # errors and tip: a row per pipeline; coverage: joint 1, joint 2 and both per pipeline
+    assert len(table_lines) == 2 * (2 + len(rows)) + 2 + 3 * len(rows)
+    blocks = [table_lines[:5], table_lines[5:10], table_lines[10:]]
+    for part in blocks:
         counts = {x.count("|") - x.count("\\|") for x in part}
         assert len(counts) == 1
-    assert "- exp-i / paper-kf: 1 gap(s), 2 frame(s)" in md
+    assert "- exp-i / paper-kf\n  - joint 1: no gaps\n  - joint 2: 1 gap(s), 2 frame(s)" in md
 
 
 def test_a_session_without_encoders_reports_coverage_and_gaps_only():
@@ -169,3 +189,33 @@ def test_a_one_frame_gap_reads_frame_n():
     status = ["measured", "predicted", "measured"]
     r = make_row("s", "p", np.zeros((3, 2)), status, {1: {"tip": "jump-too-large: 9 sigma > gate 5"}})
     assert "  frame 1: rejected by tracker; missing tip" in format_text([r])
+
+
+def test_each_joint_has_its_own_coverage_and_gaps():
+    """The tip out of view is joint 2's gap; a lost elbow is both joints'."""
+    status = ["measured"] * 3 + ["none"] * 2 + ["measured"] * 5
+    reasons = {3: {"tip": "outside-view: predicted at (500, -20)"},
+               4: {"tip": "outside-view: x", "elbow": "rejected-geometry: off by 40 mm"}}
+    r = make_row("exp-i", "default", np.zeros((10, 2)), status, reasons)
+    assert r.summary.joint1.n == 9 and r.summary.joint2.n == 8
+    assert r.coverage_of("joint1").fraction == pytest.approx(0.9)
+    assert r.coverage_of("joint2").fraction == pytest.approx(0.8) == r.summary.coverage
+    (g1,) = r.gaps_of("joint1")
+    assert (g1.first, g1.last, g1.cause, g1.missing) == (4, 4, "rejected by geometry", ("elbow",))
+    (g2,) = r.gaps_of("joint2")
+    assert (g2.first, g2.last, g2.cause) == (3, 4, "outside view")
+    text = format_text([r])
+    assert "joint 1: 1 gap(s), 1 frame(s)\n    frame 4: rejected by geometry; missing elbow" in text
+    assert "joint 2: 1 gap(s), 2 frame(s)\n    frames 3-4 (2): outside view" in text
+    cov = [x for x in text.splitlines() if x.startswith("exp-i    default   ") and x.split()[2]
+           in ("joint1", "joint2", "both")]
+    assert [x.split()[2] for x in cov] == ["joint1", "joint2", "both"]
+    assert "90.0%" in cov[0] and "rejected by geometry 1" in cov[0]
+    got = next(csv.DictReader(io.StringIO(format_csv([r]))))
+    assert float(got["joint1_coverage"]) == pytest.approx(0.9) and got["joint1_gaps"] == "1"
+    assert got["joint1_gap_list"] == "4 rejected by geometry"
+    assert got["joint2_gap_list"] == got["gap_list"] == "3-4 outside view"
+    assert got["joint1_n"] == "9" and got["joint2_n"] == "8"
+    j = json.loads(format_json([r]))["rows"][0]["joints"]
+    assert j["joint1"]["measured"] == 9 and j["joint1"]["gaps"][0]["missing"] == ["elbow"]
+    assert j["joint2"]["gap_frames_by_cause"] == {"outside view": 2}

@@ -4,8 +4,11 @@ import numpy as np
 import pytest
 
 from scara_view.detectors.synthetic import GREEN_BGR, RED_BGR, Blob
+from scara_view.geometry.kinematics import JOINT_ROLES
 from scara_view.pipeline import Pipeline, parse_pipeline
 from scara_view.session.frames import Frame
+
+ROLES = ("base", "elbow", "tip")
 
 
 def _pipeline(synth, text="default", **kw):
@@ -71,12 +74,17 @@ def test_out_of_view_frames_are_never_measured(synth):
     for i, a in enumerate(angles):
         est = p.step(synth.frame(i, a, 0.0))
         statuses.append(est.status)
-        visible = synth.camera.in_view(synth.true_pixels(a, 0.0), margin=2).all()
-        if not visible:
+        visible = synth.camera.in_view(synth.true_pixels(a, 0.0), margin=2)  # base, elbow, tip
+        if not visible.all():
             assert est.status != "measured", i
-            assert np.isnan(est.joint1) or est.status == "predicted"
-        if est.status == "measured":
-            assert abs(np.degrees(est.joint1 - a)) < 0.5
+        # Each joint on its own: not measured when a marker it needs is out of view.
+        for k, (joint, truth) in enumerate(zip(JOINT_ROLES, (a, 0.0), strict=True)):
+            st, value = est.joint_status[k], (est.joint1, est.joint2)[k]
+            if not visible[[ROLES.index(r) for r in JOINT_ROLES[joint]]].all():
+                assert st != "measured", (i, joint)
+                assert np.isnan(value) or st == "predicted", (i, joint)
+            if st == "measured":
+                assert abs(np.degrees(value - truth)) < 0.5, (i, joint)
     assert statuses[0] == "measured" and statuses[-1] == "measured"  # re-acquired
     reasons = [m.reason for m in p.step(synth.frame(10, np.radians(90), 0.0)).markers.values()]
     assert any(r for r in reasons)

@@ -26,6 +26,9 @@ tracker may wrap a detector's reason (``coasted-out: no-colour``): then the
 wrapped reason is the cause, since dropping the track is a consequence of the
 marker not being seen, not its cause.
 
+Each joint has its own gaps too (`joint_gaps`): joint 1 needs only the base
+and the elbow, so a tip out of view is a gap of joint 2, not of joint 1.
+
 Everything here is a plain function over arrays, so a gap list can be
 computed from a `PipelineTrace`, from an exported CSV, or by hand.
 """
@@ -37,7 +40,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..geometry.kinematics import forward_kinematics
+from ..geometry.kinematics import JOINT_ROLES, JOINTS, forward_kinematics
 
 OUTSIDE_VIEW = "outside view"
 FRAME_UNREADABLE = "frame unreadable"
@@ -343,9 +346,43 @@ def find_gaps(frames, status, marker_status: Mapping[str, Sequence[str]],
 
 
 def trace_gaps(trace, in_view=None, in_view_markers: Sequence[str] | None = None) -> list[Gap]:
-    """`find_gaps` over a `PipelineTrace` (from `pipeline.replay`)."""
+    """`find_gaps` over a `PipelineTrace` (from `pipeline.replay`): both joints' gaps."""
     return find_gaps(trace.frames, trace.status, trace.marker_status, trace.marker_reason,
                      t=trace.t, in_view=in_view, in_view_markers=in_view_markers)
+
+
+def joint_gaps(trace, joint: str, roles: Mapping[str, str], in_view=None) -> list[Gap]:
+    """One joint's gaps in a `PipelineTrace`: runs where that joint is not measured.
+
+    A joint's causes come only from the markers it needs
+    (`geometry.kinematics.JOINT_ROLES`): joint 1's gaps are where the base or
+    the elbow was missed, whatever the tip did.
+
+    Parameters
+    ----------
+    trace : PipelineTrace
+        With per-joint statuses (``trace.joint_status``).
+    joint : {'joint1', 'joint2'}
+    roles : mapping of role to marker name
+        ``{"base": ..., "elbow": ..., "tip": ...}``.
+    in_view : (N, 3) array_like of bool, optional
+        `encoder_visibility`, columns base, elbow, tip.
+
+    Returns
+    -------
+    list of Gap
+    """
+    k = JOINTS.index(joint)
+    need = JOINT_ROLES[joint]
+    names = [roles[r] for r in need]
+    status = [js[k] for js in trace.joint_status]
+    view = None
+    if in_view is not None:
+        view = np.asarray(in_view, dtype=bool).reshape(-1, 3)[:, [("base", "elbow", "tip").index(r)
+                                                                   for r in need]]
+    return find_gaps(trace.frames, status, {n: trace.marker_status[n] for n in names},
+                     {n: trace.marker_reason[n] for n in names}, t=trace.t, in_view=view,
+                     in_view_markers=names if view is not None else None)
 
 
 def gap_mask(frames, gaps: Sequence[Gap]) -> np.ndarray:

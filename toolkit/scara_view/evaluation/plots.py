@@ -74,6 +74,21 @@ def _shade(ax, gaps: Sequence[Gap], half: float, coloured: bool, label: bool):
                     color=c, clip_on=False)
 
 
+def _per_joint(status, gaps, n):
+    """Per-joint statuses ``(N, 2)`` and gap lists ``[joint1's, joint2's]``.
+
+    `status` is ``(N,)`` (both joints) or ``(N, 2)``; `gaps` a sequence (both
+    joints') or a mapping ``{"joint1": [...], "joint2": [...]}``.
+    """
+    st = np.asarray(status, dtype=object)
+    st = np.repeat(st.reshape(-1, 1), 2, axis=1) if st.ndim == 1 else st.reshape(-1, 2)
+    if isinstance(gaps, dict):
+        g = [list(gaps.get("joint1", ())), list(gaps.get("joint2", ()))]
+    else:
+        g = [list(gaps), list(gaps)]
+    return st, g
+
+
 def _series(ax, t, y, measured, predicted, colour, label):
     """A line through measured frames, hollow markers for predicted ones."""
     ym = np.where(measured, y, np.nan)
@@ -98,15 +113,15 @@ def plot_joints(t, status, joints, encoder, path, *, gaps: Sequence[Gap] = (), t
     ----------
     t : (N,) array_like
         Frame times, seconds.
-    status : (N,) sequence of str
-        ``measured`` / ``predicted`` / ``none``.
+    status : (N,) or (N, 2) array_like of str
+        ``measured`` / ``predicted`` / ``none``: both joints', or each joint's.
     joints, encoder : (N, 2) array_like
         Estimated and encoder angles, radians (encoder NaN where not covered
         or absent).
     path : path-like
         PNG to write.
-    gaps : sequence of Gap
-        Shaded in grey.
+    gaps : sequence of Gap, or dict of joint name to sequence of Gap
+        Shaded in grey: both joints', or each joint's on its own axes.
     title : str
 
     Returns
@@ -115,24 +130,25 @@ def plot_joints(t, status, joints, encoder, path, *, gaps: Sequence[Gap] = (), t
     """
     Figure, Canvas, _ = _mpl()
     t = np.asarray(t, dtype=np.float64)
-    status = np.asarray(status, dtype=object)
+    status, jgaps = _per_joint(status, gaps, len(t))
     J = np.degrees(np.asarray(joints, dtype=np.float64).reshape(-1, 2))
     E = np.degrees(np.asarray(encoder, dtype=np.float64).reshape(-1, 2))
-    measured, predicted = status == "measured", status == "predicted"
     fig = Figure(figsize=(WIDTH_IN, 6.0), layout="constrained")
     axes = fig.subplots(2, 1, sharex=True)
     half = _half_step(t)
+    gaps = jgaps[0] + jgaps[1]
     for k, ax in enumerate(axes):
-        _shade(ax, gaps, half, coloured=False, label=False)
+        _shade(ax, jgaps[k], half, coloured=False, label=False)
         if np.isfinite(E[:, k]).any():
             ax.plot(t, E[:, k], "-", color=ENCODER, lw=1.0, label="encoder")
-        _series(ax, t, J[:, k], measured, predicted, ESTIMATE, "estimate")
+        _series(ax, t, J[:, k], status[:, k] == "measured", status[:, k] == "predicted",
+                ESTIMATE, "estimate")
         ax.set_ylabel(f"joint {k + 1} (deg)")
         ax.grid(True, alpha=0.3)
     if gaps:
         _, _, Patch = _mpl()
         handles, labels = axes[0].get_legend_handles_labels()
-        handles.append(Patch(color="0.6", alpha=0.3, label="gap (no measured estimate)"))
+        handles.append(Patch(color="0.6", alpha=0.3, label="gap (joint not measured)"))
         axes[0].legend(handles=handles, loc="best", fontsize=8)
     else:
         axes[0].legend(loc="best", fontsize=8)
@@ -153,7 +169,8 @@ def plot_errors(t, status, joints, tip, encoder, link_lengths, path, *,
         Estimated tip, mm relative to the base.
     link_lengths : (float, float)
     path : path-like
-    gaps : sequence of Gap
+    gaps : sequence of Gap, or dict of joint name to sequence of Gap
+        Each joint's are shaded on its own axes (the tip's are joint 2's).
     title : str
 
     Returns
@@ -162,25 +179,24 @@ def plot_errors(t, status, joints, tip, encoder, link_lengths, path, *,
     """
     Figure, Canvas, Patch = _mpl()
     t = np.asarray(t, dtype=np.float64)
-    status = np.asarray(status, dtype=object)
-    measured, predicted = status == "measured", status == "predicted"
+    status, jgaps = _per_joint(status, gaps, len(t))
     err = joint_errors_deg(joints, encoder).reshape(-1, 2)
     tip_err = tip_error_mm(tip, encoder, link_lengths)
     fig = Figure(figsize=(WIDTH_IN, 7.0), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True)
     half = _half_step(t)
-    series = [(err[:, 0], "joint 1 error (deg)"), (err[:, 1], "joint 2 error (deg)"),
-              (tip_err, "tip error (mm)")]
-    for k, (ax, (y, ylabel)) in enumerate(zip(axes, series, strict=True)):
-        _shade(ax, gaps, half, coloured=True, label=(k == 0 and len(gaps) <= 12))
+    series = [(err[:, 0], "joint 1 error (deg)", 0), (err[:, 1], "joint 2 error (deg)", 1),
+              (tip_err, "tip error (mm)", 1)]  # the tip needs joint 2
+    for k, (ax, (y, ylabel, j)) in enumerate(zip(axes, series, strict=True)):
+        _shade(ax, jgaps[j], half, coloured=True, label=(k < 2 and len(jgaps[j]) <= 12))
         ax.axhline(0.0, color="0.3", lw=0.8)
-        _series(ax, t, y, measured, predicted, ESTIMATE, "estimate - encoder" if k < 2 else
-                "|estimate - encoder|")
+        _series(ax, t, y, status[:, j] == "measured", status[:, j] == "predicted", ESTIMATE,
+                "estimate - encoder" if k < 2 else "|estimate - encoder|")
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
     handles, _ = axes[0].get_legend_handles_labels()
     for c in CAUSES:
-        if any(g.cause == c for g in gaps):
+        if any(g.cause == c for g in jgaps[0] + jgaps[1]):
             handles.append(Patch(color=CAUSE_COLOURS[c], alpha=0.35, label=f"gap: {c}"))
     axes[0].legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
                    borderaxespad=0)
@@ -217,12 +233,15 @@ def write_plots(result, rows, folder) -> list[Path]:
     for tr, row in zip(result.traces, rows, strict=True):
         a = tr.arrays()
         name = f"{row.session} / {tr.name}"
-        cov = f"coverage {100 * row.summary.coverage:.0f}%" if row.summary.frames else ""
-        out.append(plot_joints(a["t"], a["status"], a["joints"], result.encoder,
-                               folder / f"{safe_name(tr.key)}-joints.png", gaps=row.gaps,
+        c1, c2 = (row.summary.joint_coverage(j).fraction for j in ("joint1", "joint2"))
+        cov = f"coverage joint 1 {100 * c1:.0f}%, joint 2 {100 * c2:.0f}%" if row.summary.frames else ""
+        gaps = row.joint_gaps or row.gaps
+        out.append(plot_joints(a["t"], a["joint_status"], a["joints"], result.encoder,
+                               folder / f"{safe_name(tr.key)}-joints.png", gaps=gaps,
                                title=f"{name}: joint angles, estimate vs encoders ({cov})"))
         if row.has_encoders:
-            out.append(plot_errors(a["t"], a["status"], a["joints"], a["tip"], result.encoder, L,
-                                   folder / f"{safe_name(tr.key)}-errors.png", gaps=row.gaps,
+            out.append(plot_errors(a["t"], a["joint_status"], a["joints"], a["tip"],
+                                   result.encoder, L, folder / f"{safe_name(tr.key)}-errors.png",
+                                   gaps=gaps,
                                    title=f"{name}: errors against the encoders, gaps by cause"))
     return out

@@ -11,14 +11,17 @@ Tables (text and markdown)::
     Joint-angle error (deg)      mean and std per joint (paper Tables 1, 3, 5),
                                  then MAE, RMSE and 95th percentile of |error|
     End-effector error (mm)      mean and std (paper Tables 2, 4, 6), MAE, RMSE, p95
-    Coverage and gaps            frames, measured / predicted / none, coverage,
-                                 gaps and the frames they cover by cause
-    Gaps                         every gap: frames, length, cause, markers missing
+    Coverage and gaps            per joint (and both together): frames, measured /
+                                 predicted / none, coverage, gaps and the frames
+                                 they cover by cause
+    Gaps                         per joint, every gap: frames, length, cause,
+                                 markers missing
 
-Errors are scored over the frames whose status is ``measured`` and that the
-encoders cover; the joint error is ``wrap(estimate - encoder)``, so its mean is
-signed, as in the paper. Coverage is the share of frames with a measured
-estimate.
+Each joint is scored over the frames where it is ``measured`` (joint 1 needs the
+base and the elbow, joint 2 and the tip all three markers) and that the encoders
+cover; the joint error is ``wrap(estimate - encoder)``, so its mean is signed,
+as in the paper. A joint's coverage is the share of frames where it was
+measured; ``both`` is the export's ``status``.
 
 Formats: ``text`` (aligned columns), ``markdown``, ``csv`` (one flat row per
 session and pipeline) and ``json`` (everything, gaps included).
@@ -36,11 +39,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..geometry.kinematics import JOINTS
 from .errors import ErrorStats
-from .gaps import CAUSES, Gap, encoder_visibility, trace_gaps
-from .summary import PipelineSummary, summarize
+from .gaps import CAUSES, Gap, encoder_visibility, joint_gaps, trace_gaps
+from .summary import Coverage, PipelineSummary, summarize
 
 FORMATS = ("text", "markdown", "csv", "json")
+#: The coverage rows of a pipeline: each joint, then both together (the export's ``status``).
+BOTH = "both"
+COVERAGE_JOINTS = (*JOINTS, BOTH)
 #: Bump when the JSON layout changes incompatibly.
 JSON_VERSION = 1
 
@@ -60,6 +67,9 @@ class ReportRow:
         False when the session has no ``encoders.csv`` (errors are then NaN).
     notes : tuple of str
         Lines printed under the tables (once each).
+    joint_gaps : dict of str to tuple of Gap
+        Each joint's own gaps (``"joint1"``, ``"joint2"``); `gaps` are both
+        joints'.
     """
 
     session: str
@@ -68,20 +78,38 @@ class ReportRow:
     gaps: tuple[Gap, ...] = ()
     has_encoders: bool = True
     notes: tuple[str, ...] = field(default=())
+    joint_gaps: dict = field(default_factory=dict)
+
+    def gaps_of(self, joint: str | None = None) -> tuple[Gap, ...]:
+        """A joint's gaps (``"joint1"`` / ``"joint2"``), or both joints' (None, ``"both"``)."""
+        if joint in (None, BOTH):
+            return self.gaps
+        return tuple(self.joint_gaps.get(joint, self.gaps))
 
     @property
     def gap_frames(self) -> int:
-        """Frames inside gaps (= frames - measured)."""
+        """Frames inside gaps of both joints (= frames - measured)."""
         return sum(g.length for g in self.gaps)
 
-    def frames_by_cause(self) -> dict[str, int]:
-        """Frames in gaps by each frame's most telling cause (`Gap.causes`), most telling first."""
+    def frames_by_cause(self, joint: str | None = None) -> dict[str, int]:
+        """Frames in gaps by each frame's most telling cause (`Gap.causes`), most telling first.
+
+        Of both joints' gaps, or of one joint's (``"joint1"``, ``"joint2"``).
+        """
         out: dict[str, int] = {}
+        gaps = self.gaps_of(joint)
         for c in CAUSES:
-            n = sum(g.causes.get(c, 0) for g in self.gaps)
+            n = sum(g.causes.get(c, 0) for g in gaps)
             if n:
                 out[c] = n
         return out
+
+    def coverage_of(self, joint: str | None = None) -> Coverage:
+        """`Coverage` of a joint, or of both joints (None, ``"both"``)."""
+        s = self.summary
+        if joint in (None, BOTH):
+            return Coverage(s.frames, s.measured, s.predicted, s.none)
+        return s.joint_coverage(joint)
 
 
 def report_rows(result, *, label: str | None = None, visibility: bool = True) -> list[ReportRow]:
@@ -102,17 +130,19 @@ def report_rows(result, *, label: str | None = None, visibility: bool = True) ->
     manifest = session.manifest
     L = manifest.link_lengths_mm
     has_enc = session.encoders is not None
-    in_view = names = None
+    roles = {m.role: m.name for m in manifest.markers}
+    names = [roles["base"], roles["elbow"], roles["tip"]]
+    in_view = None
     if visibility and has_enc and session.camera is not None and session.plane is not None:
         in_view = encoder_visibility(result.encoder, L, session.camera, session.plane)
-        roles = {m.role: m.name for m in manifest.markers}
-        names = [roles["base"], roles["elbow"], roles["tip"]]
     rows = []
     for tr in result.traces:
         a = tr.arrays()
-        s = summarize(tr.name, a["status"], a["joints"], a["tip"], result.encoder, L)
-        gaps = tuple(trace_gaps(tr, in_view, names))
-        rows.append(ReportRow(label or session.name, tr.name, s, gaps, has_enc))
+        s = summarize(tr.name, a["status"], a["joints"], a["tip"], result.encoder, L,
+                      joint_status=a["joint_status"])
+        gaps = tuple(trace_gaps(tr, in_view, names if in_view is not None else None))
+        jg = {j: tuple(joint_gaps(tr, j, roles, in_view)) for j in JOINTS}
+        rows.append(ReportRow(label or session.name, tr.name, s, gaps, has_enc, joint_gaps=jg))
     return rows
 
 
@@ -149,7 +179,8 @@ JOINT_COLUMNS = [
     Column("j2 MAE", "joint2_mae_deg", _stat("joint2", "mae")),
     Column("j2 RMSE", "joint2_rmse_deg", _stat("joint2", "rmse")),
     Column("j2 p95", "joint2_p95_deg", _stat("joint2", "p95")),
-    Column("n", "joint_n", _stat("joint1", "n"), "d"),
+    Column("j1 n", "joint1_n", _stat("joint1", "n"), "d"),
+    Column("j2 n", "joint2_n", _stat("joint2", "n"), "d"),
 ]
 
 TIP_COLUMNS = [
@@ -162,29 +193,65 @@ TIP_COLUMNS = [
 ]
 
 
-def _causes_text(r: ReportRow) -> str:
+@dataclass(frozen=True)
+class CoverageRow:
+    """One joint (or both) of one `ReportRow`: a row of the coverage table."""
+
+    row: ReportRow
+    joint: str
+
+    @property
+    def session(self) -> str:
+        return self.row.session
+
+    @property
+    def pipeline(self) -> str:
+        return self.row.pipeline
+
+    @property
+    def coverage(self) -> Coverage:
+        return self.row.coverage_of(self.joint)
+
+    @property
+    def gaps(self) -> tuple[Gap, ...]:
+        return self.row.gaps_of(self.joint)
+
+    def frames_by_cause(self) -> dict[str, int]:
+        return self.row.frames_by_cause(self.joint)
+
+
+def _causes_text(r) -> str:
     return ", ".join(f"{c} {n}" for c, n in r.frames_by_cause().items())
 
 
 COVERAGE_COLUMNS = [
-    Column("frames", "frames", lambda r: r.summary.frames, "d"),
-    Column("measured", "measured", lambda r: r.summary.measured, "d"),
-    Column("predicted", "predicted", lambda r: r.summary.predicted, "d"),
-    Column("none", "none", lambda r: r.summary.none, "d"),
-    Column("coverage", "coverage", lambda r: r.summary.coverage, "%"),
+    Column("joint", "joint", lambda r: r.joint, "s"),
+    Column("frames", "frames", lambda r: r.coverage.frames, "d"),
+    Column("measured", "measured", lambda r: r.coverage.measured, "d"),
+    Column("predicted", "predicted", lambda r: r.coverage.predicted, "d"),
+    Column("none", "none", lambda r: r.coverage.none, "d"),
+    Column("coverage", "coverage", lambda r: r.coverage.fraction, "%"),
     Column("gaps", "gaps", lambda r: len(r.gaps), "d"),
     Column("gap frames by cause", "gap_frames_by_cause", _causes_text, "s"),
 ]
 
+
+def _coverage_rows(rows) -> list[CoverageRow]:
+    return [CoverageRow(r, j) for r in rows for j in COVERAGE_JOINTS]
+
+
 TABLES = [
-    ("Joint-angle error, degrees (mean and std as in the paper's Tables 1, 3, 5)", JOINT_COLUMNS),
-    ("End-effector position error, mm (mean and std as in the paper's Tables 2, 4, 6)", TIP_COLUMNS),
-    ("Coverage and gaps (coverage = measured frames / frames)", COVERAGE_COLUMNS),
+    ("Joint-angle error, degrees (mean and std as in the paper's Tables 1, 3, 5)", JOINT_COLUMNS,
+     list),
+    ("End-effector position error, mm (mean and std as in the paper's Tables 2, 4, 6)", TIP_COLUMNS,
+     list),
+    ("Coverage and gaps per joint (joint 1 needs base and elbow, joint 2 all three markers; "
+     "coverage = measured frames / frames)", COVERAGE_COLUMNS, _coverage_rows),
 ]
 
-LEGEND = ("Errors are estimate - encoder over the measured frames the encoders cover "
-          "(n of them); the mean is signed, MAE, RMSE and p95 are of |error|. "
-          "A gap is a run of frames without a measured estimate.")
+LEGEND = ("Errors are estimate - encoder over the frames where that joint was measured and the "
+          "encoders cover (n of them; the tip needs both joints); the mean is signed, MAE, RMSE "
+          "and p95 are of |error|. A gap is a run of frames where a joint was not measured.")
 
 
 def _cell(value, fmt: str) -> str:
@@ -243,9 +310,9 @@ def _notes(rows) -> list[str]:
     return notes
 
 
-def _gap_lines(r: ReportRow, max_gaps: int | None) -> list[str]:
+def _gap_lines(gaps: Sequence[Gap], max_gaps: int | None) -> list[str]:
     lines = []
-    shown = r.gaps if max_gaps is None else r.gaps[:max_gaps]
+    shown = gaps if max_gaps is None else gaps[:max_gaps]
     for g in shown:
         extra = [f"missing {', '.join(g.missing)}" if g.missing else ""]
         if g.out_of_view:
@@ -255,25 +322,47 @@ def _gap_lines(r: ReportRow, max_gaps: int | None) -> list[str]:
         detail = "; ".join(e for e in extra if e)
         which = f"frame {g.first}" if g.first == g.last else f"frames {g.frames_text} ({g.length})"
         lines.append(f"{which}: {g.cause}" + (f"; {detail}" if detail else ""))
-    if max_gaps is not None and len(r.gaps) > max_gaps:
-        lines.append(f"... and {len(r.gaps) - max_gaps} more (see --format json)")
+    if max_gaps is not None and len(gaps) > max_gaps:
+        lines.append(f"... and {len(gaps) - max_gaps} more (see --format json)")
     return lines
+
+
+def _gap_blocks(r: ReportRow, max_gaps: int | None) -> list[tuple[str, list[str]]]:
+    """Per joint: a heading ``joint 1: 2 gap(s), 3 frame(s)`` and its gap lines."""
+    out = []
+    for k, j in enumerate(JOINTS):
+        gaps = r.gaps_of(j)
+        n = sum(g.length for g in gaps)
+        head = f"joint {k + 1}: " + (f"{len(gaps)} gap(s), {n} frame(s)" if gaps else "no gaps")
+        out.append((head, _gap_lines(gaps, max_gaps)))
+    return out
+
+
+GAPS_TITLE = "Gaps per joint (runs of frames where the joint was not measured)"
+
+
+def _tables(rows):
+    for title, columns, expand in TABLES:
+        if columns is not COVERAGE_COLUMNS and not any(r.has_encoders for r in rows):
+            continue
+        yield title, columns, expand(rows)
 
 
 def format_text(rows: Sequence[ReportRow], *, max_gaps: int | None = 30) -> str:
     """The tables and gap lists as aligned plain text."""
     out = []
-    for title, columns in TABLES:
-        if columns is not COVERAGE_COLUMNS and not any(r.has_encoders for r in rows):
-            continue
-        headers, body, left = _table_cells(rows, columns)
+    for title, columns, trows in _tables(rows):
+        headers, body, left = _table_cells(trows, columns)
         out += [title, *_aligned(headers, body, left), ""]
-    out.append("Gaps (runs of frames without a measured estimate)")
+    out.append(GAPS_TITLE)
     for r in rows:
-        gl = _gap_lines(r, max_gaps)
-        out.append(f"{r.session} / {r.pipeline}: " + (f"{len(r.gaps)} gap(s), {r.gap_frames} frame(s)"
-                                                       if gl else "no gaps"))
-        out += [f"  {x}" for x in gl]
+        if not any(r.gaps_of(j) for j in JOINTS):
+            out.append(f"{r.session} / {r.pipeline}: no gaps")
+            continue
+        out.append(f"{r.session} / {r.pipeline}:")
+        for head, lines in _gap_blocks(r, max_gaps):
+            out.append(f"  {head}")
+            out += [f"    {x}" for x in lines]
     out.append("")
     out += _notes(rows)
     out += textwrap.wrap(LEGEND, 100)
@@ -287,20 +376,21 @@ def _md_row(cells) -> str:
 def format_markdown(rows: Sequence[ReportRow], *, max_gaps: int | None = 30) -> str:
     """The tables as GitHub markdown, the gaps as lists."""
     out = []
-    for title, columns in TABLES:
-        if columns is not COVERAGE_COLUMNS and not any(r.has_encoders for r in rows):
-            continue
-        headers, body, left = _table_cells(rows, columns)
+    for title, columns, trows in _tables(rows):
+        headers, body, left = _table_cells(trows, columns)
         out += [f"**{title}**", "", _md_row(headers),
                 "|" + "|".join(":---" if lft else "---:" for lft in left) + "|"]
         out += [_md_row(b) for b in body]
         out.append("")
-    out += ["**Gaps** (runs of frames without a measured estimate)", ""]
+    out += [f"**{GAPS_TITLE}**", ""]
     for r in rows:
-        gl = _gap_lines(r, max_gaps)
-        out.append(f"- {r.session} / {r.pipeline}: "
-                   + (f"{len(r.gaps)} gap(s), {r.gap_frames} frame(s)" if gl else "no gaps"))
-        out += [f"  - {x}" for x in gl]
+        if not any(r.gaps_of(j) for j in JOINTS):
+            out.append(f"- {r.session} / {r.pipeline}: no gaps")
+            continue
+        out.append(f"- {r.session} / {r.pipeline}")
+        for head, lines in _gap_blocks(r, max_gaps):
+            out.append(f"  - {head}")
+            out += [f"    - {x}" for x in lines]
     out.append("")
     out += [f"{n}  " for n in _notes(rows)]
     out.append(LEGEND)
@@ -308,27 +398,38 @@ def format_markdown(rows: Sequence[ReportRow], *, max_gaps: int | None = 30) -> 
 
 
 # -- csv and json -----------------------------------------------------------
-CSV_COLUMNS = ID_COLUMNS + COVERAGE_COLUMNS[:-1] + JOINT_COLUMNS + TIP_COLUMNS
+CSV_COLUMNS = ID_COLUMNS + [c for c in COVERAGE_COLUMNS[1:-1]] + JOINT_COLUMNS + TIP_COLUMNS
+_CSV_JOINT_FIELDS = ("measured", "predicted", "none", "coverage", "gaps", "gap_list")
 
 
 def csv_header() -> list[str]:
     """The CSV columns, in order."""
-    return [c.key for c in CSV_COLUMNS] + ["has_encoders", "gap_frames", "gap_list"]
+    joints = [f"{j}_{k}" for j in JOINTS for k in _CSV_JOINT_FIELDS]
+    return [c.key for c in CSV_COLUMNS] + ["has_encoders", "gap_frames", "gap_list"] + joints
+
+
+def _gap_list(gaps) -> str:
+    return "; ".join(f"{g.frames_text} {g.cause}" for g in gaps)
 
 
 def format_csv(rows: Sequence[ReportRow]) -> str:
     """One row per session and pipeline; empty cells for values that are undefined.
 
     Coverage is a fraction (0-1), angles in degrees, positions in mm.
-    ``gap_list`` reads ``first-last cause; ...``.
+    ``frames`` ... ``gaps`` and ``gap_list`` (``first-last cause; ...``) are
+    both joints'; ``joint1_measured`` ... ``joint2_gap_list`` each joint's.
     """
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(csv_header())
     for r in rows:
-        vals = [_plain(c.get(r)) for c in CSV_COLUMNS]
-        gap_list = "; ".join(f"{g.frames_text} {g.cause}" for g in r.gaps)
-        vals += [r.has_encoders, r.gap_frames, gap_list]
+        both = CoverageRow(r, BOTH)
+        vals = [_plain(c.get(both if c in COVERAGE_COLUMNS else r)) for c in CSV_COLUMNS]
+        vals += [r.has_encoders, r.gap_frames, _gap_list(r.gaps)]
+        for j in JOINTS:
+            cov = r.coverage_of(j)
+            vals += [cov.measured, cov.predicted, cov.none, _plain(cov.fraction),
+                     len(r.gaps_of(j)), _gap_list(r.gaps_of(j))]
         w.writerow(["" if v is None else (repr(v) if isinstance(v, float) else v) for v in vals])
     return buf.getvalue()
 
@@ -337,8 +438,19 @@ def _stats_dict(st: ErrorStats) -> dict:
     return {k: _plain(getattr(st, k)) for k in ("n", "mean", "std", "mae", "rmse", "p95")}
 
 
+def _joint_dict(r: ReportRow, joint: str) -> dict:
+    c = r.coverage_of(joint)
+    return {"frames": c.frames, "measured": c.measured, "predicted": c.predicted, "none": c.none,
+            "coverage": _plain(c.fraction), "gap_frames_by_cause": r.frames_by_cause(joint),
+            "gaps": [g.to_dict() for g in r.gaps_of(joint)]}
+
+
 def report_dict(rows: Sequence[ReportRow]) -> dict:
-    """Everything in plain types: ``{"version", "units", "rows": [...]}``; NaN is None."""
+    """Everything in plain types: ``{"version", "units", "rows": [...]}``; NaN is None.
+
+    A row's ``frames`` ... ``gaps`` are both joints' (the export's ``status``);
+    ``joints`` has each joint's own coverage and gaps.
+    """
     out = []
     for r in rows:
         s = r.summary
@@ -350,6 +462,7 @@ def report_dict(rows: Sequence[ReportRow]) -> dict:
             "tip_mm": _stats_dict(s.tip_mm),
             "gap_frames_by_cause": r.frames_by_cause(),
             "gaps": [g.to_dict() for g in r.gaps],
+            "joints": {j: _joint_dict(r, j) for j in JOINTS},
         })
     return {"version": JSON_VERSION,
             "units": {"joint": "degrees, estimate - encoder", "tip": "mm", "coverage": "fraction"},

@@ -35,6 +35,11 @@ from __future__ import annotations
 
 import numpy as np
 
+#: The marker roles each joint angle needs: joint 1 is the direction of link 1
+#: (base -> elbow), joint 2 the angle between link 1 and link 2 (elbow -> tip).
+JOINT_ROLES = {"joint1": ("base", "elbow"), "joint2": ("base", "elbow", "tip")}
+JOINTS = tuple(JOINT_ROLES)
+
 
 def wrap_angle(a):
     """Wrap angles to ``(-pi, pi]``.

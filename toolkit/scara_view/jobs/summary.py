@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from ..evaluation.gaps import REJECTED_GEOMETRY
 from ..evaluation.summary import format_summary_table
+from ..geometry.kinematics import JOINTS
 from .replay_job import ReplayJobResult
 
 INFO, WARN = "info", "warn"
@@ -64,16 +65,24 @@ def summary_lines(job: ReplayJobResult, *, table: bool = True) -> list[tuple[str
     if res.session.encoders is None:
         out.append((INFO, "no encoders.csv: no errors to report"))
         for s in summaries:
-            out.append((INFO, f"{s.pipeline}: {s.measured} measured, {s.predicted} predicted, "
-                              f"{s.none} none of {s.frames} frames"))
+            per = "; ".join(
+                f"joint {k + 1} {c.measured} measured, {c.predicted} predicted, {c.none} none"
+                for k, c in enumerate(s.joint_coverage(j) for j in JOINTS))
+            out.append((INFO, f"{s.pipeline}: {per} of {s.frames} frames"))
     elif table:
         out.append((INFO, format_summary_table(summaries)))
     for i, r in enumerate(job.rows):
+        parts = []
+        for k, j in enumerate(JOINTS):
+            causes = r.frames_by_cause(j)
+            if causes:
+                gaps = r.gaps_of(j)
+                text = ", ".join(f"{c} {n}" for c, n in causes.items())
+                parts.append(f"joint {k + 1} {len(gaps)} gap(s), {sum(g.length for g in gaps)} "
+                             f"frame(s): {text}")
+        if parts:
+            out.append((INFO, f"{r.pipeline}: without a measurement: " + "; ".join(parts)))
         causes = r.frames_by_cause()
-        if causes:
-            text = ", ".join(f"{c} {k}" for c, k in causes.items())
-            out.append((INFO, f"{r.pipeline}: {len(r.gaps)} gap(s), {r.gap_frames} frame(s) "
-                              f"without a measurement: {text}"))
         if causes.get(REJECTED_GEOMETRY, 0) >= max(2, 0.2 * r.summary.frames) and i < len(job.specs):
             out.append((WARN, geometry_hint(job.specs[i], job.tol_mm[i])))
     if job.stopped:

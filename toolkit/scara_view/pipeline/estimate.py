@@ -49,13 +49,32 @@ class MarkerEstimate:
     track: TrackState | None = None
 
 
+def combined_status(*statuses: str) -> str:
+    """``measured`` when all are, ``none`` when any is, else ``predicted``.
+
+    Examples
+    --------
+    >>> combined_status("measured", "predicted"), combined_status("measured", "none")
+    ('predicted', 'none')
+    """
+    if NONE in statuses:
+        return NONE
+    return MEASURED if all(s == MEASURED for s in statuses) else PREDICTED
+
+
 @dataclass
 class FrameEstimate:
     """A pipeline's estimate for one frame (one export row).
 
-    ``status`` is ``measured`` when every marker the angles need was measured
-    in this frame's image, ``predicted`` when some came from a coasting
-    tracker, ``none`` when the angles cannot be estimated (then they are NaN).
+    Each joint has its own status, from the markers it needs
+    (`geometry.kinematics.JOINT_ROLES`: joint 1 base and elbow, joint 2 all
+    three): ``measured`` when each of them was measured in this frame's image,
+    ``predicted`` when some came from a coasting tracker, ``none`` when the
+    angle cannot be estimated (then it is NaN). So joint 1 keeps its value
+    while the tip is out of view.
+
+    ``status`` is both joints together (`combined_status`): ``measured`` only
+    when both are; ``none`` when either is ``none``.
     """
 
     index: int
@@ -63,9 +82,16 @@ class FrameEstimate:
     t: float
     pipeline: str
     status: str
+    status_joint1: str = NONE
+    status_joint2: str = NONE
     joint1: float = float("nan")
     joint2: float = float("nan")
     tip_world: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
     markers: dict[str, MarkerEstimate] = field(default_factory=dict)
     events: list[str] = field(default_factory=list)
     error: str | None = None  # the frame could not be read
+
+    @property
+    def joint_status(self) -> tuple[str, str]:
+        """``(status_joint1, status_joint2)``."""
+        return (self.status_joint1, self.status_joint2)

@@ -3,10 +3,15 @@
 One row per frame and pipeline, frames in order, none skipped::
 
     frame,file,t,pipeline,status,joint1,joint2,x_tip_mm,y_tip_mm,u_<m>,v_<m>,...,
-    status_<m>,reason_<m>,...
+    status_joint1,status_joint2,status_<m>,reason_<m>,...
 
 Angles in radians, pixels raw. A value that could not be estimated is empty.
-The ``status_<m>`` / ``reason_<m>`` columns are this project's additions.
+The columns after the contract's (``status_joint1``, ``status_joint2``: each
+joint's own status; ``status_<m>`` / ``reason_<m>``) are this project's
+additions. ``joint1`` has a value whenever ``status_joint1`` is not ``none``,
+also where ``status`` (both joints) is. A marker named ``joint1`` or
+``joint2`` would clash with the joint columns: they are then written as
+``joint1_status`` / ``joint2_status`` (`joint_status_columns`).
 """
 
 from __future__ import annotations
@@ -18,10 +23,25 @@ from pathlib import Path
 from .estimate import FrameEstimate
 
 
+def joint_status_columns(marker_names) -> list[str]:
+    """``["status_joint1", "status_joint2"]``, or ``joint1_status, ...`` when a marker is named so.
+
+    Examples
+    --------
+    >>> joint_status_columns(["base", "elbow", "tip"])
+    ['status_joint1', 'status_joint2']
+    >>> joint_status_columns(["joint1", "joint2", "end"])
+    ['joint1_status', 'joint2_status']
+    """
+    clash = {"joint1", "joint2"} & set(marker_names)
+    return ["joint1_status", "joint2_status"] if clash else ["status_joint1", "status_joint2"]
+
+
 def export_columns(marker_names) -> list[str]:
     cols = ["frame", "file", "t", "pipeline", "status", "joint1", "joint2", "x_tip_mm", "y_tip_mm"]
     for m in marker_names:
         cols += [f"u_{m}", f"v_{m}"]
+    cols += joint_status_columns(marker_names)
     for m in marker_names:
         cols += [f"status_{m}", f"reason_{m}"]
     return cols
@@ -39,6 +59,7 @@ def estimate_row(est: FrameEstimate, marker_names) -> list[str]:
         me = est.markers.get(m)
         uv = me.uv if me is not None else (math.nan, math.nan)
         row += [_num(uv[0]), _num(uv[1])]
+    row += [est.status_joint1, est.status_joint2]
     for m in marker_names:
         me = est.markers.get(m)
         row += [me.status if me else "lost", (me.reason if me else "")]

@@ -23,13 +23,18 @@ from .spec import PipelineSpec
 
 @dataclass
 class PipelineTrace:
-    """Per-frame results of one pipeline, as arrays (what evaluation needs)."""
+    """Per-frame results of one pipeline, as arrays (what evaluation needs).
+
+    ``status`` is both joints' (`FrameEstimate.status`), ``joint_status`` each
+    joint's ``(status_joint1, status_joint2)``.
+    """
 
     name: str
     key: str
     frames: list[int] = field(default_factory=list)
     t: list[float] = field(default_factory=list)
     status: list[str] = field(default_factory=list)
+    joint_status: list[tuple[str, str]] = field(default_factory=list)
     joints: list[tuple[float, float]] = field(default_factory=list)
     tip: list[tuple[float, float]] = field(default_factory=list)
     marker_status: dict[str, list[str]] = field(default_factory=dict)
@@ -39,6 +44,7 @@ class PipelineTrace:
         self.frames.append(est.index)
         self.t.append(est.t)
         self.status.append(est.status)
+        self.joint_status.append(est.joint_status)
         self.joints.append((est.joint1, est.joint2))
         self.tip.append((float(est.tip_world[0]), float(est.tip_world[1])))
         for name, me in est.markers.items():
@@ -50,6 +56,7 @@ class PipelineTrace:
             "frame": np.asarray(self.frames, dtype=int),
             "t": np.asarray(self.t, dtype=np.float64),
             "status": np.asarray(self.status, dtype=object),
+            "joint_status": np.asarray(self.joint_status, dtype=object).reshape(-1, 2),
             "joints": np.asarray(self.joints, dtype=np.float64).reshape(-1, 2),
             "tip": np.asarray(self.tip, dtype=np.float64).reshape(-1, 2),
         }

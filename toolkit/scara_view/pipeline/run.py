@@ -23,13 +23,13 @@ from ..detectors.base import (
     SearchHint,
 )
 from ..geometry.camera import CameraModel
-from ..geometry.kinematics import joint_angles
+from ..geometry.kinematics import JOINT_ROLES, joint_angles
 from ..geometry.plane import PlaneHomography
 from ..session.frames import Frame
 from ..session.manifest import Manifest
 from ..trackers.base import LOST, MEASURED, PREDICTED
 from .association import Constraint, candidates_world, choose
-from .estimate import NONE, FrameEstimate, MarkerEstimate
+from .estimate import NONE, FrameEstimate, MarkerEstimate, combined_status
 from .spec import PipelineSpec
 
 # Detections of the base needed before `base="fixed"` stops looking for it.
@@ -295,15 +295,26 @@ class Pipeline:
                     events.append(f"{m.name} coasting: {reason or 'no detection'}")
             if m.name in self.tracked:
                 self._last_status[m.name] = status
-        b, e, t = (markers[names[r]] for r in ("base", "elbow", "tip"))
-        statuses = {b.status, e.status, t.status}
         est = FrameEstimate(frame.index, frame.file, frame.t, self.spec.name, NONE,
                             markers=markers, events=events, error=frame.error)
-        if LOST in statuses:
-            return est
         if cam is None or plane is None:
             return est
-        est.status = MEASURED if statuses == {MEASURED} and frame.ok else PREDICTED
-        est.joint1, est.joint2 = (float(a) for a in joint_angles(b.world, e.world, t.world))
-        est.tip_world = t.world - b.world
+        by_role = {r: markers[names[r]] for r in ("base", "elbow", "tip")}
+        b, e, t = by_role["base"], by_role["elbow"], by_role["tip"]
+
+        def joint_status(joint):
+            # Each joint from the markers it needs: joint 1 stays while the tip is out of view.
+            st = {by_role[r].status for r in JOINT_ROLES[joint]}
+            if LOST in st:
+                return NONE
+            return MEASURED if st == {MEASURED} and frame.ok else PREDICTED
+
+        est.status_joint1, est.status_joint2 = joint_status("joint1"), joint_status("joint2")
+        est.status = combined_status(*est.joint_status)
+        j1, j2 = joint_angles(b.world, e.world, t.world)
+        if est.status_joint1 != NONE:
+            est.joint1 = float(j1)
+        if est.status_joint2 != NONE:
+            est.joint2 = float(j2)
+            est.tip_world = t.world - b.world
         return est

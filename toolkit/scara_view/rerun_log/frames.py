@@ -19,7 +19,7 @@ import rerun as rr
 from ..evaluation.errors import joint_errors_deg, tip_error_mm
 from ..evaluation.gaps import encoder_visibility, frame_cause
 from ..geometry.camera import CameraModel
-from ..geometry.kinematics import forward_kinematics
+from ..geometry.kinematics import JOINT_ROLES, JOINTS, forward_kinematics
 from ..geometry.plane import PlaneHomography
 from ..pipeline.estimate import FrameEstimate
 from ..session.frames import Frame
@@ -250,16 +250,28 @@ class ReplayLogger:
         self.close()
 
     def _log_gap(self, key: str, est: FrameEstimate, in_view) -> None:
-        """One line per frame without a measurement: its cause and each missing marker's reason."""
-        cause = frame_cause(est.status, {n: m.status for n, m in est.markers.items()},
-                            {n: m.reason for n, m in est.markers.items()}, in_view=in_view)
+        """One line per frame where a joint is not measured: each such joint's cause, and each
+        missing marker's reason (``frame 11: joint 2 none (outside view); tip lost: ...``)."""
+        by_role = {m.role: m.name for m in self.manifest.markers}
+        roles = [m.role for m in self.manifest.markers]
+        parts = []
+        for k, (j, st) in enumerate(zip(JOINTS, est.joint_status, strict=True)):
+            if st == "measured":
+                continue
+            need = [by_role[r] for r in JOINT_ROLES[j]]
+            view = None if in_view is None else np.asarray(in_view)[[roles.index(r)
+                                                                     for r in JOINT_ROLES[j]]]
+            cause = frame_cause(st, {n: est.markers[n].status for n in need if n in est.markers},
+                                {n: est.markers[n].reason for n in need if n in est.markers},
+                                in_view=view)
+            parts.append(f"joint {k + 1} {st} ({cause})")
         missing = [f"{n} {m.status}: {m.reason or '-'}" for n, m in est.markers.items()
                    if m.status != "measured"]
         if in_view is not None and not np.all(in_view):
             names = [m.name for m, v in zip(self.manifest.markers, in_view, strict=True) if not v]
             missing.append(f"encoders put {', '.join(names)} outside the view")
         self.rec.log(paths.gap_events(key),
-                     rr.TextLog(f"frame {est.index}: {est.status} ({cause}); " + "; ".join(missing),
+                     rr.TextLog(f"frame {est.index}: {', '.join(parts)}; " + "; ".join(missing),
                                 level="WARN"))
 
     def _log_encoder(self, enc: np.ndarray) -> None:
@@ -351,40 +363,42 @@ class ReplayLogger:
             self._particles_shown.discard((key, name))
 
     def _log_world(self, key: str, est: FrameEstimate) -> None:
+        """The estimated arm: link 1 wherever joint 1 has a value, link 2 where joint 2 has."""
         rec = self.rec
         i = self.keys.index(key)
         col = PIPELINE_COLOURS[i % len(PIPELINE_COLOURS)]
         order = [m.name for m in self.manifest.markers]
         base = est.markers[order[0]].world if order[0] in est.markers else np.full(2, np.nan)
-        pts = [est.markers[n].world - base for n in order if n in est.markers]
-        pts = [p for p in pts if np.all(np.isfinite(p))]
-        if est.status != "none" and len(pts) == 3:
-            arm = np.concatenate([np.array(pts), np.zeros((3, 1))], axis=1)
+        n = 3 if est.status_joint2 != "none" else (2 if est.status_joint1 != "none" else 0)
+        pts = [est.markers[name].world - base for name in order[:n] if name in est.markers]
+        if n and len(pts) == n and np.all(np.isfinite(pts)):
+            arm = np.concatenate([np.array(pts), np.zeros((n, 1))], axis=1)
             rec.log(paths.world(key, "arm"), rr.LineStrips3D([arm], colors=[col], radii=[2.5],
                                                              labels=[key], show_labels=False))
             rec.log(paths.world(key, "markers"),
-                    rr.Points3D(arm, colors=[MARKER_COLOUR[m.role] for m in self.manifest.markers],
+                    rr.Points3D(arm, colors=[MARKER_COLOUR[m.role] for m in self.manifest.markers[:n]],
                                 radii=[12.5]))
         else:
             rec.log(paths.world(key, "arm"), rr.Clear(recursive=False))
             rec.log(paths.world(key, "markers"), rr.Clear(recursive=False))
 
     def _log_series(self, key: str, est: FrameEstimate, enc: np.ndarray) -> None:
-        """Joint angles and errors on measured frames, exactly the frames `evaluation.summary`
-        scores, so plots and tables agree; NaN elsewhere, so a line does not bridge a gap."""
+        """Each joint's angle and error on the frames where that joint is measured, exactly the
+        frames `evaluation.summary` scores, so plots and tables agree; NaN elsewhere, so a line
+        does not bridge a gap. Joint 1 goes on while the tip is out of view."""
         rec = self.rec
         nan = [float("nan")]
         est_j = np.array([est.joint1, est.joint2])
-        measured = est.status == "measured"
-        errs = joint_errors_deg(est_j, enc) if measured else np.full(2, np.nan)
-        for j, v, e in zip(paths.JOINT_NAMES, est_j, errs, strict=True):
-            rec.log(paths.joint(j, key), rr.Scalars([np.degrees(v)] if measured else nan))
+        measured = np.array([s == "measured" for s in est.joint_status])
+        errs = np.where(measured, joint_errors_deg(est_j, enc), np.nan)
+        for j, v, e, meas in zip(paths.JOINT_NAMES, est_j, errs, measured, strict=True):
+            rec.log(paths.joint(j, key), rr.Scalars([np.degrees(v)] if meas else nan))
             rec.log(paths.error(j, key), rr.Scalars([e]))
-            if not measured and np.isfinite(v):
+            if not meas and np.isfinite(v):
                 # A tracker's guess while a marker is out of view must not read as a measurement.
                 rec.log(paths.joint(j, f"{key}/predicted"), rr.Scalars([np.degrees(v)]))
         tip_err = float("nan")
-        if measured and np.isfinite(enc).all() and np.all(np.isfinite(est.tip_world)):
+        if measured[1] and np.isfinite(enc).all() and np.all(np.isfinite(est.tip_world)):
             tip_err = float(tip_error_mm(est.tip_world, enc, self.manifest.link_lengths_mm))
         rec.log(paths.error("tip_mm", key), rr.Scalars([tip_err]))
         p = self.keys.index(key)
