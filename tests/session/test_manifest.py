@@ -55,6 +55,15 @@ def test_bom_crlf_and_counts(tmp_path):
     assert m.zero_counts == (10.0, -5.0)
 
 
+def test_encoder_offsets_are_declared_in_the_manifest(tmp_path):
+    m = load_manifest(_write(tmp_path, CONTRACT_MANIFEST))
+    assert m.encoder_offset_deg is None and m.encoder_time_offset_s is None
+    text = CONTRACT_MANIFEST.replace(
+        "[arm]\n", "[encoders]\noffset_deg = [2.0, -1.5]\ntime_offset_s = -0.15\n\n[arm]\n", 1)
+    m = load_manifest(_write(tmp_path, text))
+    assert m.encoder_offset_deg == (2.0, -1.5) and m.encoder_time_offset_s == -0.15
+
+
 def test_whole_number_floats_are_hsv(tmp_path):
     m = load_manifest(_write(tmp_path, CONTRACT_MANIFEST.replace("[[40, 70, 50]", "[[40.0, 70, 50]")))
     assert m.marker("base").hsv_ranges[0][0] == (40, 70, 50)
@@ -111,6 +120,13 @@ BAD = {
                              ["[calibration.plane]", "board_to_world", "rotation"]),
     "empty video": ("[arm]", '[frames]\nvideo = ""\n[arm]', ["[frames]", "video"]),
     "description": ('description = ""', "description = 3", ["[session]", "description"]),
+    "encoders not a table": ("format = 1", "format = 1\nencoders = 3", ["[encoders]", "table"]),
+    "encoder offset one": ("[arm]", "[encoders]\noffset_deg = [2.0]\n[arm]",
+                           ["[encoders]", "offset_deg", "two numbers"]),
+    "encoder offset huge": ("[arm]", "[encoders]\noffset_deg = [2.0, 400]\n[arm]",
+                            ["[encoders]", "offset_deg", "(-180, 180)"]),
+    "encoder time text": ("[arm]", '[encoders]\ntime_offset_s = "late"\n[arm]',
+                          ["[encoders]", "time_offset_s", "number"]),
 }
 
 

@@ -6,11 +6,12 @@ from pathlib import Path
 
 import click
 
+from ..jobs.encoder_offsets import OffsetRequest
 from ..rerun_log.blueprints import compare_blueprint
 from ..rerun_log.sinks import output_options
 from ..session.session import Session
 from .main import friendly_errors
-from .replay import frame_options, pipeline_options, resolve_specs, run_and_log
+from .replay import encoder_options, frame_options, pipeline_options, resolve_specs, run_and_log
 
 DEFAULT = ("paper-kf", "paper-pf")
 
@@ -19,10 +20,11 @@ DEFAULT = ("paper-kf", "paper-pf")
 @click.argument("session", type=click.Path(exists=True, file_okay=False, path_type=Path))
 @pipeline_options
 @frame_options(undistort_every=0)
+@encoder_options
 @output_options
 @friendly_errors
 def compare(session, pipelines, presets, frames, export, undistort_every, undistort_scale,
-            no_images, output):
+            no_images, encoder_offset, encoder_time_offset, output):
     """Run several pipelines over the same frames of SESSION in one pass, side by side.
 
     The recording has one camera view per pipeline with its own detections,
@@ -43,4 +45,5 @@ def compare(session, pipelines, presets, frames, export, undistort_every, undist
     specs = resolve_specs(pipelines, presets, default=DEFAULT)
     run_and_log(s, specs, command="compare", output=output, frames=frames, export=export,
                 undistort_every=undistort_every, undistort_scale=undistort_scale,
-                log_images=not no_images, blueprint=compare_blueprint)
+                log_images=not no_images, blueprint=compare_blueprint,
+                offsets=OffsetRequest(encoder_offset, encoder_time_offset))

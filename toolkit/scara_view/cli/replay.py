@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from ..jobs import LogOptions, parse_frame_range, resolve_specs, run_replay_job, stop_on_signals
+from ..jobs.encoder_offsets import OffsetRequest, parse_angle_offset, parse_time_offset
 from ..jobs.summary import WARN, summary_lines
 from ..pipeline.spec import PRESETS
 from ..rerun_log.blueprints import blueprint_for
@@ -27,6 +28,35 @@ def pipeline_options(fn):
         help="A pipeline as detector+tracker, with options in brackets: "
              "'contour+kalman', 'blob(method=dog)+coast', 'contour+kalman(preset=paper)'. "
              "Repeatable. See `scara-view plugins` for the names and options.")(fn)
+    return fn
+
+
+def _offset_option(parse):
+    def callback(ctx, param, value):
+        try:
+            return parse(value)
+        except ValueError as e:
+            raise click.BadParameter(str(e).split(": ", 1)[-1]) from None
+
+    return callback
+
+
+def encoder_options(fn):
+    """``--encoder-offset`` / ``--encoder-time-offset``, shared by replay, compare and report."""
+    fn = click.option(
+        "--encoder-time-offset", "encoder_time_offset", metavar="auto|SECONDS",
+        callback=_offset_option(parse_time_offset),
+        help="The encoders' clock minus the frames' (encoders.csv stamps the arm's angle at frame "
+             "time t as t + SECONDS), e.g. 0.15; auto: estimate it from the frames and apply it. "
+             "Default: the session.toml's [encoders] time_offset_s, else none (estimated and "
+             "shown, not applied).")(fn)
+    fn = click.option(
+        "--encoder-offset", "encoder_offset", metavar="auto|DEG1,DEG2",
+        callback=_offset_option(parse_angle_offset),
+        help="Constant angle offsets of the encoders, encoder minus vision, in degrees (their "
+             "zero is not the vision zero), e.g. 2.0,-1.5; auto: estimate them from the frames "
+             "and apply them. Default: the session.toml's [encoders] offset_deg, else none "
+             "(estimated and shown, not applied).")(fn)
     return fn
 
 
@@ -65,7 +95,7 @@ def echo_lines(lines) -> None:
 
 
 def run_and_log(session: Session, specs, *, command: str, output, frames, export,
-                undistort_every, undistort_scale, log_images, blueprint):
+                undistort_every, undistort_scale, log_images, blueprint, offsets=None):
     """Shared body of replay and compare: open the recording, run the job, print the summary.
 
     Ctrl-C or SIGTERM stops at the next frame boundary: the recording and the
@@ -86,7 +116,7 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
                 show_pos=True) as bar:
             job = run_replay_job(session, specs, frames=rng, recording=rec, log=log,
                                  export=export, progress=lambda _: bar.update(1),
-                                 should_stop=stop)
+                                 should_stop=stop, offsets=offsets)
         for w in job.warnings:
             click.secho(f"warning: {w}", fg="yellow", err=True)
         echo_lines(summary_lines(job))
@@ -103,10 +133,11 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
 @click.argument("session", type=click.Path(exists=True, file_okay=False, path_type=Path))
 @pipeline_options
 @frame_options(undistort_every=1)
+@encoder_options
 @output_options
 @friendly_errors
 def replay_cmd(session, pipelines, presets, frames, export, undistort_every, undistort_scale,
-               no_images, output):
+               no_images, encoder_offset, encoder_time_offset, output):
     """Replay SESSION through marker detectors and trackers, and log every step to Rerun.
 
     For each frame: detect the markers, track them, map them to the marker plane
@@ -117,6 +148,10 @@ def replay_cmd(session, pipelines, presets, frames, export, undistort_every, und
     ./<session folder>-replay.rrd unless --save/--spawn/--connect/--serve say
     otherwise.
 
+    The summary estimates the encoders' constant angle offsets and clock offset
+    from the frames and shows the errors with them; --encoder-offset and
+    --encoder-time-offset apply given ones, or auto the estimates.
+
     Ctrl-C stops at the next frame: the recording and the export keep every
     frame done so far (exit status 130; 143 for SIGTERM).
 
@@ -125,12 +160,14 @@ def replay_cmd(session, pipelines, presets, frames, export, undistort_every, und
       scara-view replay sessions/demo
       scara-view replay sessions/demo --preset paper-kf --export kf.csv
       scara-view replay sessions/demo -p 'blob(method=log)+kalman' --spawn
+      scara-view replay sessions/demo --encoder-offset auto --encoder-time-offset auto
     """
     s = Session(session)
     specs = resolve_specs(pipelines, presets)
     run_and_log(s, specs, command="replay", output=output, frames=frames, export=export,
                 undistort_every=undistort_every, undistort_scale=undistort_scale,
-                log_images=not no_images, blueprint=blueprint_for)
+                log_images=not no_images, blueprint=blueprint_for,
+                offsets=OffsetRequest(encoder_offset, encoder_time_offset))
 
 
 replay = replay_cmd

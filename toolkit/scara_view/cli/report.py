@@ -10,10 +10,11 @@ import click
 from .. import plugins
 from ..evaluation.report import FORMATS, format_report
 from ..jobs import parse_frame_range, resolve_specs, run_replay_job, stop_on_signals
+from ..jobs.encoder_offsets import OffsetRequest
 from ..pipeline.spec import parse_pipeline
 from ..session.session import Session
 from .main import UserError, friendly_errors
-from .replay import pipeline_options
+from .replay import encoder_options, pipeline_options
 
 DEFAULT = ("paper-kf", "paper-pf", "default")
 SUFFIX_FORMAT = {".csv": "csv", ".json": "json", ".md": "markdown", ".markdown": "markdown",
@@ -70,8 +71,10 @@ def labels_for(sessions) -> list[str]:
                    "(needs scara-view[plots]).")
 @click.option("--frames", metavar="START:STOP[:STEP]",
               help="Report only these frames of every session, e.g. 0:40 or ::2.")
+@encoder_options
 @friendly_errors
-def report(sessions, pipelines, presets, fmt, output, plots_dir, frames):
+def report(sessions, pipelines, presets, fmt, output, plots_dir, frames, encoder_offset,
+           encoder_time_offset):
     """Errors against the encoders, coverage and gaps for one or more SESSIONS.
 
     Runs each pipeline over each session (no Rerun recording) and prints, per
@@ -82,6 +85,14 @@ def report(sessions, pipelines, presets, fmt, output, plots_dir, frames):
     cause: outside view, frame unreadable, rejected by tracker, rejected by
     geometry, rejected size/shape, colour test failed, not annotated, unknown.
 
+    Encoders are rarely the truth: each pipeline's estimate of their constant
+    angle offset per joint (encoder - vision) and of their clock's offset
+    against the frames' is shown with the errors without them (raw) and with
+    them (corrected). --encoder-offset and --encoder-time-offset apply given
+    values to every table, or auto the estimates (one per session: that of the
+    pipeline that pins them best). A time offset is not estimated when the arm
+    did not move enough to show one; the report says so.
+
     Several sessions make one table with a row per session and pipeline (the
     paper's experiments i-iii). A session without encoders.csv gets coverage
     and gaps only. Without --pipeline/--preset: paper-kf, paper-pf and default.
@@ -91,6 +102,7 @@ def report(sessions, pipelines, presets, fmt, output, plots_dir, frames):
       scara-view report sessions/exp-i
       scara-view report sessions/exp-i sessions/exp-ii sessions/exp-iii --format markdown
       scara-view report sessions/exp-i --preset default --plots plots/ -o report.json
+      scara-view report sessions/rig --encoder-offset auto --encoder-time-offset auto
     """
     if fmt is None:
         fmt = SUFFIX_FORMAT.get(output.suffix.lower(), "text") if output is not None else "text"
@@ -120,7 +132,10 @@ def report(sessions, pipelines, presets, fmt, output, plots_dir, frames):
             with click.progressbar(length=len(rng), label=f"report {label}", show_pos=True,
                                    file=sys.stderr) as bar:
                 job = run_replay_job(s, specs, frames=rng, progress=lambda _: bar.update(1),
-                                     should_stop=stop, label=label)
+                                     should_stop=stop, label=label,
+                                     offsets=OffsetRequest(encoder_offset, encoder_time_offset))
+            for w in job.warnings:
+                click.secho(f"{label}: warning: {w}", fg="yellow", err=True)
             for idx, why in job.result.skipped:
                 click.secho(f"{label}: frame {idx} skipped: {why}", fg="yellow", err=True)
             rows += job.rows

@@ -32,9 +32,10 @@ def _pair(ctx, param, value):
 
 @click.command("simulate")
 @click.argument("out", type=click.Path(file_okay=False))
-@click.option("--experiment", "-e", type=click.Choice(["i", "ii", "iii", "wander"]), default="i",
-              show_default=True, help="i: joint 1 sweeps; ii: joint 2 sweeps; iii: ii at "
-              "joint1 = -45 deg; wander: random jumps of up to 15 deg.")
+@click.option("--experiment", "-e", type=click.Choice(["i", "ii", "iii", "wander", "still"]),
+              default="i", show_default=True, help="i: joint 1 sweeps; ii: joint 2 sweeps; iii: "
+              "ii at joint1 = -45 deg; wander: random jumps of up to 15 deg; still: the arm holds "
+              "one pose.")
 @click.option("--frames", "-n", "n_frames", type=click.IntRange(min=2), default=60,
               show_default=True, help="Number of frames.")
 @click.option("--size", default="1920x1440", callback=_size, show_default=True,

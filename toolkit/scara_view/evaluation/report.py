@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..geometry.kinematics import JOINTS
+from .encoder_alignment import Alignment, aligned_encoder
 from .errors import ErrorStats
 from .gaps import CAUSES, Gap, encoder_visibility, joint_gaps, trace_gaps
 from .summary import Coverage, PipelineSummary, summarize
@@ -70,6 +71,17 @@ class ReportRow:
     joint_gaps : dict of str to tuple of Gap
         Each joint's own gaps (``"joint1"``, ``"joint2"``); `gaps` are both
         joints'.
+    estimate : Alignment or None
+        This pipeline's estimate of the encoder offsets
+        (`encoder_alignment.estimate_alignment`), None when not estimated.
+    applied : Alignment or None
+        The offsets `summary` was scored with (None: none).
+    applied_from : (str, str)
+        Where the applied angle and time offsets came from.
+    raw : PipelineSummary or None
+        The errors against ``encoders.csv`` as it is (no offsets).
+    corrected : PipelineSummary or None
+        The errors with `estimate` applied.
     """
 
     session: str
@@ -79,6 +91,11 @@ class ReportRow:
     has_encoders: bool = True
     notes: tuple[str, ...] = field(default=())
     joint_gaps: dict = field(default_factory=dict)
+    estimate: Alignment | None = None
+    applied: Alignment | None = None
+    applied_from: tuple[str, str] = ("none", "none")
+    raw: PipelineSummary | None = None
+    corrected: PipelineSummary | None = None
 
     def gaps_of(self, joint: str | None = None) -> tuple[Gap, ...]:
         """A joint's gaps (``"joint1"`` / ``"joint2"``), or both joints' (None, ``"both"``)."""
@@ -112,7 +129,10 @@ class ReportRow:
         return s.joint_coverage(joint)
 
 
-def report_rows(result, *, label: str | None = None, visibility: bool = True) -> list[ReportRow]:
+def report_rows(result, *, label: str | None = None, visibility: bool = True,
+                estimates: Sequence[Alignment | None] | None = None,
+                applied: Alignment | None = None,
+                applied_from: tuple[str, str] = ("none", "none")) -> list[ReportRow]:
     """Rows of a `ReplayResult` (one per pipeline).
 
     Parameters
@@ -125,6 +145,13 @@ def report_rows(result, *, label: str | None = None, visibility: bool = True) ->
         When the session has encoders and calibration, also call a gap
         ``outside view`` when the encoders put a marker outside the image
         (`gaps.encoder_visibility`).
+    estimates : sequence of Alignment or None, optional
+        Each pipeline's estimate of the encoder offsets: the rows then also
+        hold the errors without any offset (`ReportRow.raw`) and with the
+        estimate applied (`ReportRow.corrected`).
+    applied, applied_from
+        The offsets ``result.encoder`` was read with, and where they came from
+        (for the report's note).
     """
     session = result.session
     manifest = session.manifest
@@ -136,13 +163,24 @@ def report_rows(result, *, label: str | None = None, visibility: bool = True) ->
     if visibility and has_enc and session.camera is not None and session.plane is not None:
         in_view = encoder_visibility(result.encoder, L, session.camera, session.plane)
     rows = []
-    for tr in result.traces:
+    estimates = list(estimates) if estimates is not None else [None] * len(result.traces)
+    for tr, est in zip(result.traces, estimates, strict=True):
         a = tr.arrays()
-        s = summarize(tr.name, a["status"], a["joints"], a["tip"], result.encoder, L,
-                      joint_status=a["joint_status"])
+
+        def score(encoder, a=a, tr=tr):
+            return summarize(tr.name, a["status"], a["joints"], a["tip"], encoder, L,
+                             joint_status=a["joint_status"])
+
+        s = score(result.encoder)
+        raw = corrected = None
+        if has_enc and est is not None:
+            raw = score(aligned_encoder(session.encoders.at, a["t"]))
+            corrected = score(aligned_encoder(session.encoders.at, a["t"], est))
         gaps = tuple(trace_gaps(tr, in_view, names if in_view is not None else None))
         jg = {j: tuple(joint_gaps(tr, j, roles, in_view)) for j in JOINTS}
-        rows.append(ReportRow(label or session.name, tr.name, s, gaps, has_enc, joint_gaps=jg))
+        rows.append(ReportRow(label or session.name, tr.name, s, gaps, has_enc, joint_gaps=jg,
+                              estimate=est, applied=applied, applied_from=tuple(applied_from),
+                              raw=raw, corrected=corrected))
     return rows
 
 
@@ -339,6 +377,79 @@ def _gap_blocks(r: ReportRow, max_gaps: int | None) -> list[tuple[str, list[str]
 
 
 GAPS_TITLE = "Gaps per joint (runs of frames where the joint was not measured)"
+OFFSETS_TITLE = ("Encoder offsets, estimated per pipeline (angle: encoder - vision, deg; time: the "
+                 "encoders' clock - the frames', s), and the MAE without offsets (raw) and with them "
+                 "(corrected)")
+
+
+def _est(attr: str, k: int | None = None, sigma: bool = False):
+    """An estimate's value (NaN where not estimated, or given)."""
+    def get(r: ReportRow) -> float:
+        a = r.estimate
+        if a is None:
+            return float("nan")
+        if attr == "time":
+            if not a.time_estimated:
+                return float("nan")
+            return a.time_sigma_s if sigma else a.time_offset_s
+        if not a.offset_estimated:
+            return float("nan")
+        return float((a.offset_sigma_deg if sigma else a.offset_deg)[k])
+
+    return get
+
+
+def _mae(which: str, stat: str):
+    def get(r: ReportRow) -> float:
+        s = getattr(r, which)
+        return float("nan") if s is None else getattr(s, stat).mae
+
+    return get
+
+
+OFFSET_COLUMNS = [
+    Column("j1 offset", "encoder_offset_joint1_deg", _est("angle", 0), "+.3f"),
+    Column("+-", "encoder_offset_joint1_sigma_deg", _est("angle", 0, True), ".3f"),
+    Column("j2 offset", "encoder_offset_joint2_deg", _est("angle", 1), "+.3f"),
+    Column("+-", "encoder_offset_joint2_sigma_deg", _est("angle", 1, True), ".3f"),
+    Column("time s", "encoder_time_offset_s", _est("time"), "+.4f"),
+    Column("+-", "encoder_time_offset_sigma_s", _est("time", sigma=True), ".4f"),
+    Column("j1 MAE raw", "raw_joint1_mae_deg", _mae("raw", "joint1"), ".3f"),
+    Column("corrected", "corrected_joint1_mae_deg", _mae("corrected", "joint1"), ".3f"),
+    Column("j2 MAE raw", "raw_joint2_mae_deg", _mae("raw", "joint2"), ".3f"),
+    Column("corrected", "corrected_joint2_mae_deg", _mae("corrected", "joint2"), ".3f"),
+    Column("tip MAE raw", "raw_tip_mae_mm", _mae("raw", "tip_mm"), ".1f"),
+    Column("corrected", "corrected_tip_mae_mm", _mae("corrected", "tip_mm"), ".1f"),
+]
+
+
+def _applied_text(r: ReportRow) -> str:
+    a = r.applied
+    af, tf = r.applied_from
+    angle = "none" if a is None or af == "none" else (
+        f"{a.offset_deg[0]:+.3f}, {a.offset_deg[1]:+.3f} deg ({af})")
+    time = "none" if a is None or tf == "none" else f"{a.time_offset_s:+.4f} s ({tf})"
+    return f"angle offset {angle}, time offset {time}"
+
+
+def _offset_lines(rows) -> list[str]:
+    """Under the offsets table: what the other tables applied, and what was not estimated."""
+    out, seen = [], set()
+    for r in rows:
+        if r.session not in seen:
+            seen.add(r.session)
+            out.append(f"{r.session}: the tables above apply {_applied_text(r)}")
+        a = r.estimate
+        if a is None:
+            continue
+        for what, note in (("angle offset", a.offset_note), ("time offset", a.time_note)):
+            if note:
+                out.append(f"{r.session} / {r.pipeline}: {what} not estimated: {note}")
+    return out
+
+
+def _has_offsets(rows) -> bool:
+    return any(r.estimate is not None and r.has_encoders for r in rows)
 
 
 def _tables(rows):
@@ -354,6 +465,10 @@ def format_text(rows: Sequence[ReportRow], *, max_gaps: int | None = 30) -> str:
     for title, columns, trows in _tables(rows):
         headers, body, left = _table_cells(trows, columns)
         out += [title, *_aligned(headers, body, left), ""]
+    if _has_offsets(rows):
+        headers, body, left = _table_cells(rows, OFFSET_COLUMNS)
+        out += textwrap.wrap(OFFSETS_TITLE, 100) + _aligned(headers, body, left)
+        out += _offset_lines(rows) + [""]
     out.append(GAPS_TITLE)
     for r in rows:
         if not any(r.gaps_of(j) for j in JOINTS):
@@ -382,6 +497,12 @@ def format_markdown(rows: Sequence[ReportRow], *, max_gaps: int | None = 30) -> 
                 "|" + "|".join(":---" if lft else "---:" for lft in left) + "|"]
         out += [_md_row(b) for b in body]
         out.append("")
+    if _has_offsets(rows):
+        headers, body, left = _table_cells(rows, OFFSET_COLUMNS)
+        out += [f"**{OFFSETS_TITLE}**", "", _md_row(headers),
+                "|" + "|".join(":---" if lft else "---:" for lft in left) + "|"]
+        out += [_md_row(b) for b in body] + [""]
+        out += [f"{x}  " for x in _offset_lines(rows)] + [""]
     out += [f"**{GAPS_TITLE}**", ""]
     for r in rows:
         if not any(r.gaps_of(j) for j in JOINTS):
@@ -402,10 +523,15 @@ CSV_COLUMNS = ID_COLUMNS + [c for c in COVERAGE_COLUMNS[1:-1]] + JOINT_COLUMNS +
 _CSV_JOINT_FIELDS = ("measured", "predicted", "none", "coverage", "gaps", "gap_list")
 
 
+_CSV_APPLIED = ("applied_offset_joint1_deg", "applied_offset_joint2_deg", "applied_offset_from",
+                "applied_time_offset_s", "applied_time_offset_from")
+
+
 def csv_header() -> list[str]:
     """The CSV columns, in order."""
     joints = [f"{j}_{k}" for j in JOINTS for k in _CSV_JOINT_FIELDS]
-    return [c.key for c in CSV_COLUMNS] + ["has_encoders", "gap_frames", "gap_list"] + joints
+    return ([c.key for c in CSV_COLUMNS] + ["has_encoders", "gap_frames", "gap_list"] + joints
+            + [c.key for c in OFFSET_COLUMNS] + list(_CSV_APPLIED))
 
 
 def _gap_list(gaps) -> str:
@@ -417,7 +543,10 @@ def format_csv(rows: Sequence[ReportRow]) -> str:
 
     Coverage is a fraction (0-1), angles in degrees, positions in mm.
     ``frames`` ... ``gaps`` and ``gap_list`` (``first-last cause; ...``) are
-    both joints'; ``joint1_measured`` ... ``joint2_gap_list`` each joint's.
+    both joints'; ``joint1_measured`` ... ``joint2_gap_list`` each joint's;
+    ``encoder_offset_*`` the pipeline's estimates of the encoder offsets (empty
+    where not estimated), ``raw_*`` / ``corrected_*`` the MAE without them and
+    with them, ``applied_*`` the offsets the errors were scored with.
     """
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -430,6 +559,11 @@ def format_csv(rows: Sequence[ReportRow]) -> str:
             cov = r.coverage_of(j)
             vals += [cov.measured, cov.predicted, cov.none, _plain(cov.fraction),
                      len(r.gaps_of(j)), _gap_list(r.gaps_of(j))]
+        vals += [_plain(c.get(r)) for c in OFFSET_COLUMNS]
+        a = r.applied
+        vals += ([_plain(float(a.offset_deg[0])), _plain(float(a.offset_deg[1])), r.applied_from[0],
+                  _plain(float(a.time_offset_s)), r.applied_from[1]] if a is not None
+                 else [0.0, 0.0, "none", 0.0, "none"])
         w.writerow(["" if v is None else (repr(v) if isinstance(v, float) else v) for v in vals])
     return buf.getvalue()
 
@@ -445,11 +579,50 @@ def _joint_dict(r: ReportRow, joint: str) -> dict:
             "gaps": [g.to_dict() for g in r.gaps_of(joint)]}
 
 
+def _offsets_dict(r: ReportRow) -> dict:
+    """The encoder offsets of a row: the estimate, what was applied, errors raw and corrected."""
+    a, ap = r.estimate, r.applied
+    out = {}
+    if a is not None:
+        est_a, est_t = a.offset_estimated, a.time_estimated
+        out["encoder_offset_deg"] = {f"joint{k + 1}": _plain(float(a.offset_deg[k])) if est_a
+                                     else None for k in range(2)}
+        out["encoder_offset_sigma_deg"] = {f"joint{k + 1}": _plain(float(a.offset_sigma_deg[k]))
+                                           if est_a else None for k in range(2)}
+        out["encoder_time_offset_s"] = _plain(a.time_offset_s) if est_t else None
+        out["encoder_time_offset_sigma_s"] = _plain(a.time_sigma_s) if est_t else None
+    else:
+        out.update(encoder_offset_deg=None, encoder_offset_sigma_deg=None,
+                   encoder_time_offset_s=None, encoder_time_offset_sigma_s=None)
+    out["encoder_offsets"] = {
+        "estimated": {"angle": bool(a is not None and a.offset_estimated),
+                      "time": bool(a is not None and a.time_estimated)},
+        "notes": {"angle": a.offset_note if a is not None else "",
+                  "time": a.time_note if a is not None else ""},
+        "frames": {f"joint{k + 1}": int(a.n[k]) for k in range(2)} if a is not None else None,
+        "residual_deg": ({f"joint{k + 1}": _plain(float(a.residual_deg[k])) for k in range(2)}
+                         if a is not None else None),
+        "applied": {"joint1_deg": _plain(float(ap.offset_deg[0])) if ap is not None else 0.0,
+                    "joint2_deg": _plain(float(ap.offset_deg[1])) if ap is not None else 0.0,
+                    "time_s": _plain(float(ap.time_offset_s)) if ap is not None else 0.0,
+                    "angle_from": r.applied_from[0], "time_from": r.applied_from[1]},
+    }
+    for name, summ in (("errors_raw", r.raw), ("errors_corrected", r.corrected)):
+        out[name] = None if summ is None else {
+            "joint1_deg": _stats_dict(summ.joint1), "joint2_deg": _stats_dict(summ.joint2),
+            "tip_mm": _stats_dict(summ.tip_mm)}
+    return out
+
+
 def report_dict(rows: Sequence[ReportRow]) -> dict:
     """Everything in plain types: ``{"version", "units", "rows": [...]}``; NaN is None.
 
     A row's ``frames`` ... ``gaps`` are both joints' (the export's ``status``);
-    ``joints`` has each joint's own coverage and gaps.
+    ``joints`` has each joint's own coverage and gaps. ``encoder_offset_deg``
+    (``{"joint1", "joint2"}``) and ``encoder_time_offset_s`` are the pipeline's
+    estimates (None where not estimated), ``encoder_offsets`` says what was
+    applied and why something was not estimated, ``errors_raw`` and
+    ``errors_corrected`` are the errors without offsets and with the estimate.
     """
     out = []
     for r in rows:
@@ -463,9 +636,12 @@ def report_dict(rows: Sequence[ReportRow]) -> dict:
             "gap_frames_by_cause": r.frames_by_cause(),
             "gaps": [g.to_dict() for g in r.gaps],
             "joints": {j: _joint_dict(r, j) for j in JOINTS},
+            **_offsets_dict(r),
         })
     return {"version": JSON_VERSION,
-            "units": {"joint": "degrees, estimate - encoder", "tip": "mm", "coverage": "fraction"},
+            "units": {"joint": "degrees, estimate - encoder", "tip": "mm", "coverage": "fraction",
+                      "encoder_offset": "degrees, encoder - vision",
+                      "encoder_time_offset": "seconds, the encoders' clock - the frames'"},
             "causes": list(CAUSES), "rows": out}
 
 

@@ -20,12 +20,14 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..evaluation.encoder_alignment import aligned_encoder
 from ..evaluation.report import ReportRow, report_rows
 from ..pipeline.export import EstimateWriter
 from ..pipeline.replay import ReplayResult, build_pipelines, replay
 from ..pipeline.spec import PipelineSpec
 from ..rerun_log.frames import ReplayLogger
 from ..session.session import Session
+from .encoder_offsets import EncoderOffsets, OffsetRequest, estimate, known
 from .selection import FrameRange
 
 
@@ -72,6 +74,9 @@ class ReplayJobResult:
     specs : list of PipelineSpec
     tol_mm : list of float
         The geometric gate each pipeline used (`Pipeline.tol`).
+    offsets : EncoderOffsets or None
+        The encoder offsets applied (given, declared or estimated) and each
+        pipeline's estimate (`encoder_offsets.estimate`).
     """
 
     result: ReplayResult
@@ -84,6 +89,7 @@ class ReplayJobResult:
     warnings: list[str] = field(default_factory=list)
     specs: list[PipelineSpec] = field(default_factory=list)
     tol_mm: list[float] = field(default_factory=list)
+    offsets: EncoderOffsets | None = None
 
     @property
     def processed(self) -> int:
@@ -138,7 +144,8 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
                    log: LogOptions = LogOptions(), export=None,
                    progress: Callable[[int], None] | None = None,
                    should_stop: Callable[[], bool] | None = None,
-                   label: str | None = None) -> ReplayJobResult:
+                   label: str | None = None,
+                   offsets: OffsetRequest | None = None) -> ReplayJobResult:
     """Stream `session` through `specs`, logging to `recording` and writing `export`.
 
     Parameters
@@ -160,6 +167,10 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
         and keeps what was done.
     label : str, optional
         The session's name in the report rows.
+    offsets : OffsetRequest, optional
+        The encoder offsets to apply (given, ``auto``, or the manifest's);
+        every pipeline's estimate is made either way. With ``auto`` the
+        recording's encoder series and errors are logged after the last frame.
 
     Returns
     -------
@@ -171,15 +182,18 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
         A set-up that cannot run (see `check_calibration`, bad plugin options).
     """
     frames = frames or FrameRange(0, len(session), 1)
+    offsets = offsets or OffsetRequest()
     warnings = check_calibration(session)
     pipes = build_pipelines(session, specs)
+    start = known(session, offsets)
     consumers = []
     logger = None
     if recording is not None:
         logger = ReplayLogger(recording, session.manifest, [s.key for s in specs],
                               camera=session.camera, plane=session.plane,
                               undistort_every=log.undistort_every,
-                              undistort_scale=log.undistort_scale, log_images=log.images)
+                              undistort_scale=log.undistort_scale, log_images=log.images,
+                              encoder_live=not offsets.auto)
         logger.log_static()
         consumers.append(logger.log_frame)
     writer = None
@@ -197,7 +211,16 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
     t0 = time.perf_counter()
     try:
         result = replay(session, pipes, start=frames.start, stop=frames.stop, step=frames.step,
-                        consumers=consumers, progress=progress, should_stop=should_stop)
+                        consumers=consumers, progress=progress, should_stop=should_stop,
+                        encoder_angles=session.encoder_angles(start.applied.time_offset_s,
+                                                              start.applied.offset_rad))
+        elapsed = time.perf_counter() - t0
+        found = estimate(result, offsets, start)
+        if session.encoders is not None and result.frames and not found.applied.same_offsets(start.applied):
+            result.encoder = aligned_encoder(session.encoders.at, result.traces[0].t, found.applied)
+        if logger is not None and not logger.encoder_live:
+            logger.log_encoder_track(result.frames, result.traces[0].t if result.traces else [],
+                                     result.encoder, result.traces)
     except KeyboardInterrupt:
         if writer is not None:
             writer.close()  # stopped hard: keep the rows written so far
@@ -209,9 +232,10 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
     finally:
         if logger is not None:
             logger.close()
-    elapsed = time.perf_counter() - t0
     if writer is not None:
         writer.close()
-    return ReplayJobResult(result, report_rows(result, label=label), frames, elapsed,
-                           None if export is None else Path(export), written[0], replaced, warnings,
-                           list(specs), [p.tol for p in pipes])
+    rows = report_rows(result, label=label, estimates=found.estimates, applied=found.applied,
+                       applied_from=(found.angle_from, found.time_from))
+    return ReplayJobResult(result, rows, frames, elapsed, None if export is None else Path(export),
+                           written[0], replaced, warnings + found.notes, list(specs),
+                           [p.tol for p in pipes], found)

@@ -6,6 +6,8 @@ show them (``info`` on stdout, ``warn`` on stderr in yellow).
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..evaluation.gaps import REJECTED_GEOMETRY
 from ..evaluation.summary import format_summary_table
 from ..geometry.kinematics import JOINTS
@@ -34,6 +36,52 @@ def geometry_hint(spec, tol_mm: float) -> str:
             f"{tol_mm:.0f} mm); if the calibration is rough, widen the gate: "
             f"-p '{spec.text(tol_mm=wider)}' (the gap events in the recording say how far "
             "off they were)")
+
+
+def _significant(a) -> bool:
+    """An estimate worth applying: beyond three sigma and beyond what the tables resolve."""
+    angle = a.offset_estimated and np.any((np.abs(a.offset_deg) > 3 * a.offset_sigma_deg)
+                                          & (np.abs(a.offset_deg) > 0.05))
+    time = a.time_estimated and abs(a.time_offset_s) > max(3 * a.time_sigma_s, 0.005)
+    return bool(angle or time)
+
+
+def offset_lines(job: ReplayJobResult) -> list[tuple[str, str]]:
+    """Each pipeline's estimate of the encoder offsets, its errors with them, and what was applied.
+
+    ``contour+kalman: encoder offsets +1.981 +-0.007, -1.464 +-0.015 deg, clock +0.152 +-0.002 s;
+    MAE with them 0.05, 0.09 deg (raw 2.00, 1.47)``.
+    """
+    found = job.offsets
+    if found is None or not any(e is not None for e in found.estimates):
+        return []
+    out = [(INFO, "encoder offsets (encoder - vision; the encoders' clock - the frames'), "
+                  "estimated per pipeline:")]
+    hint = False
+    for r in job.rows:
+        a = r.estimate
+        if a is None:
+            continue
+        d, sd = a.offset_deg, a.offset_sigma_deg
+        angle = (f"{d[0]:+.3f} +-{sd[0]:.3f}, {d[1]:+.3f} +-{sd[1]:.3f} deg" if a.offset_estimated
+                 else "angle not estimated")
+        clock = (f"clock {a.time_offset_s:+.3f} +-{a.time_sigma_s:.3f} s" if a.time_estimated
+                 else "clock not estimated")
+        text = f"  {r.pipeline}: {angle}, {clock}"
+        if r.corrected is not None and r.raw is not None:
+            text += (f"; MAE with them {r.corrected.joint1.mae:.3f}, {r.corrected.joint2.mae:.3f} "
+                     f"deg (raw {r.raw.joint1.mae:.3f}, {r.raw.joint2.mae:.3f})")
+        out.append((INFO, text))
+        for what, note in (("angle offset", a.offset_note), ("clock offset", a.time_note)):
+            if note:
+                out.append((INFO, f"    {what} not estimated: {note}"))
+        hint |= _significant(a)
+    out.append((INFO, f"applied to the errors: {found.applied_text()}"))
+    if hint and "auto" not in found.angle_from + found.time_from:
+        out.append((WARN, "hint: the encoders differ from vision by more than the estimates' "
+                          "uncertainty: --encoder-offset auto --encoder-time-offset auto apply "
+                          "them (or declare known ones in session.toml [encoders])"))
+    return out
 
 
 def summary_lines(job: ReplayJobResult, *, table: bool = True) -> list[tuple[str, str]]:
@@ -71,6 +119,8 @@ def summary_lines(job: ReplayJobResult, *, table: bool = True) -> list[tuple[str
             out.append((INFO, f"{s.pipeline}: {per} of {s.frames} frames"))
     elif table:
         out.append((INFO, format_summary_table(summaries)))
+    if res.session.encoders is not None:
+        out += offset_lines(job)
     for i, r in enumerate(job.rows):
         parts = []
         for k, j in enumerate(JOINTS):

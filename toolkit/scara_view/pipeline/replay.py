@@ -134,7 +134,8 @@ def build_pipelines(session: Session, specs: Sequence[PipelineSpec], **kwargs) -
 def replay(session: Session, pipelines: Sequence[Pipeline], *, start: int = 0,
            stop: int | None = None, step: int = 1,
            consumers: Sequence[Callable] = (), progress: Callable | None = None,
-           should_stop: Callable[[], bool] | None = None) -> ReplayResult:
+           should_stop: Callable[[], bool] | None = None,
+           encoder_angles: np.ndarray | None = None) -> ReplayResult:
     """Stream a session's frames through every pipeline.
 
     Parameters
@@ -151,9 +152,13 @@ def replay(session: Session, pipelines: Sequence[Pipeline], *, start: int = 0,
         Asked before each frame; when it returns True the replay ends there
         (``ReplayResult.stopped``), with every frame before it processed and
         consumed, so a recording and an export hold exactly those frames.
+    encoder_angles : (len(session), 2) ndarray, optional
+        The encoder angles of every frame of the session (radians), e.g.
+        under a known time or angle offset; default
+        ``session.encoder_angles()`` (the offsets the manifest declares).
     """
     traces = [PipelineTrace(p.spec.name, p.spec.key) for p in pipelines]
-    enc_all = session.encoder_angles()
+    enc_all = session.encoder_angles() if encoder_angles is None else encoder_angles
     encoder_rows = []
     skipped = []
     stopped = False

@@ -80,12 +80,17 @@ class ReplayLogger:
         Size of the undistorted frame relative to the raw one.
     history : int
         Frames of track history drawn as line strips.
+    encoder_live : bool
+        Log the encoder series, overlays and errors with each frame; False:
+        the caller logs them after the replay (`log_encoder_track`), once the
+        encoder offsets are estimated. (The gap events then judge "outside
+        view" by the encoders as read during the replay.)
     """
 
     def __init__(self, rec: rr.RecordingStream, manifest: Manifest, pipeline_keys: Sequence[str],
                  *, camera: CameraModel | None = None, plane: PlaneHomography | None = None,
                  image_size=None, undistort_every: int = 1, undistort_scale: float = 0.5,
-                 history: int = 30, log_images: bool = True):
+                 history: int = 30, log_images: bool = True, encoder_live: bool = True):
         self.rec = rec
         self.manifest = manifest
         self.keys = list(pipeline_keys)
@@ -95,6 +100,7 @@ class ReplayLogger:
         self.undistort_every = undistort_every if camera is not None else 0
         self.undistort_scale = undistort_scale
         self.log_images = log_images
+        self.encoder_live = encoder_live
         self.history = {(k, m.name): deque(maxlen=history) for k in self.keys
                         for m in manifest.markers}
         self._pool: ThreadPoolExecutor | None = None
@@ -178,13 +184,14 @@ class ReplayLogger:
             if self.undistort_every and frame.index % self.undistort_every == 0:
                 self._undistort_async(frame)
                 self._log_undistorted_markers(estimates)
-        self._log_encoder(enc)
+        if self.encoder_live:
+            self._log_encoder(enc)
         in_view = None
         if self.camera is not None and self.plane is not None and np.isfinite(enc).all():
             in_view = encoder_visibility(enc[None], self.manifest.link_lengths_mm, self.camera,
                                          self.plane)[0]
         for key, est in zip(self.keys, estimates, strict=True):
-            self._log_pipeline(key, est, enc)
+            self._log_pipeline(key, est, enc if self.encoder_live else None)
             for text in est.events:
                 level = "WARN" if ("lost" in text or "skipped" in text) else "INFO"
                 rec.log(paths.events(key), rr.TextLog(f"frame {frame.index}: {text}", level=level))
@@ -382,25 +389,22 @@ class ReplayLogger:
             rec.log(paths.world(key, "arm"), rr.Clear(recursive=False))
             rec.log(paths.world(key, "markers"), rr.Clear(recursive=False))
 
-    def _log_series(self, key: str, est: FrameEstimate, enc: np.ndarray) -> None:
-        """Each joint's angle and error on the frames where that joint is measured, exactly the
-        frames `evaluation.summary` scores, so plots and tables agree; NaN elsewhere, so a line
-        does not bridge a gap. Joint 1 goes on while the tip is out of view."""
+    def _log_series(self, key: str, est: FrameEstimate, enc: np.ndarray | None) -> None:
+        """Each joint's angle on the frames where that joint is measured, its error there (the
+        frames `evaluation.summary` scores, so plots and tables agree), NaN elsewhere so that a
+        line does not bridge a gap; joint 1 goes on while the tip is out of view. Without `enc`
+        (the encoders are logged after the replay) only the angles."""
         rec = self.rec
         nan = [float("nan")]
         est_j = np.array([est.joint1, est.joint2])
-        measured = np.array([s == "measured" for s in est.joint_status])
-        errs = np.where(measured, joint_errors_deg(est_j, enc), np.nan)
-        for j, v, e, meas in zip(paths.JOINT_NAMES, est_j, errs, measured, strict=True):
+        measured = [s == "measured" for s in est.joint_status]
+        for j, v, meas in zip(paths.JOINT_NAMES, est_j, measured, strict=True):
             rec.log(paths.joint(j, key), rr.Scalars([np.degrees(v)] if meas else nan))
-            rec.log(paths.error(j, key), rr.Scalars([e]))
             if not meas and np.isfinite(v):
                 # A tracker's guess while a marker is out of view must not read as a measurement.
                 rec.log(paths.joint(j, f"{key}/predicted"), rr.Scalars([np.degrees(v)]))
-        tip_err = float("nan")
-        if measured[1] and np.isfinite(enc).all() and np.all(np.isfinite(est.tip_world)):
-            tip_err = float(tip_error_mm(est.tip_world, enc, self.manifest.link_lengths_mm))
-        rec.log(paths.error("tip_mm", key), rr.Scalars([tip_err]))
+        if enc is not None:
+            self._log_errors(key, est_j, est.joint_status, est.tip_world, enc)
         p = self.keys.index(key)
         for i, m in enumerate(self.manifest.markers):
             me = est.markers.get(m.name)
@@ -408,3 +412,38 @@ class ReplayLogger:
                 # Offsets keep markers and pipelines from hiding each other on the 2/1/0 levels.
                 value = paths.STATUS_VALUE[me.status] + paths.status_offset(i, p)
                 rec.log(paths.status(key, m.name), rr.Scalars([value]))
+
+    def _log_errors(self, key: str, joints, joint_status, tip, enc) -> None:
+        measured = np.array([s == "measured" for s in joint_status])
+        errs = np.where(measured, joint_errors_deg(np.asarray(joints, dtype=np.float64), enc), np.nan)
+        for j, e in zip(paths.JOINT_NAMES, errs, strict=True):
+            self.rec.log(paths.error(j, key), rr.Scalars([e]))
+        tip_err = float("nan")
+        if measured[1] and np.isfinite(enc).all() and np.all(np.isfinite(tip)):
+            tip_err = float(tip_error_mm(tip, enc, self.manifest.link_lengths_mm))
+        self.rec.log(paths.error("tip_mm", key), rr.Scalars([tip_err]))
+
+    def log_encoder_track(self, frames, times, encoder, traces) -> None:
+        """Log the encoder series, overlays and every pipeline's errors after the replay.
+
+        For a logger made with ``encoder_live=False``: when the encoder offsets
+        are estimated from the replay itself (``--encoder-offset auto``), the
+        encoder angles of a frame are known only once every frame was seen.
+
+        Parameters
+        ----------
+        frames, times : (N,) sequences
+            Session indices and times of the replayed frames.
+        encoder : (N, 2) array_like
+            Their encoder angles (radians, offsets applied).
+        traces : sequence of PipelineTrace
+            In the order of `pipeline_keys`.
+        """
+        enc = np.asarray(encoder, dtype=np.float64).reshape(-1, 2)
+        arrays = [tr.arrays() for tr in traces]
+        for i, (index, t) in enumerate(zip(frames, times, strict=True)):
+            self.rec.set_time("frame", sequence=int(index))
+            self.rec.set_time("time", duration=float(t))
+            self._log_encoder(enc[i])
+            for key, a in zip(self.keys, arrays, strict=True):
+                self._log_errors(key, a["joints"][i], a["joint_status"][i], a["tip"][i], enc[i])

@@ -197,16 +197,23 @@ def inspect_session(session: Session, *, decode: bool = True,
             rep.problem(str(e))
             rep.add("encoders", "encoders.csv: present but unreadable")
         else:
-            covered = enc.covers(t)
+            off, tau = s.encoder_offsets
+            covered = enc.covers(t + tau)  # frame times on the encoders' clock
             k = int(covered.sum())
             lo, hi = enc.span
-            rep.add("encoders", f"{len(enc)} samples in {enc.source}, {lo:.3f} .. {hi:.3f} s "
-                    f"(frames {t[0]:.3f} .. {t[-1]:.3f} s)", f"frames covered: {k} of {n}")
+            lines = [f"{len(enc)} samples in {enc.source}, {lo:.3f} .. {hi:.3f} s "
+                     f"(frames {t[0]:.3f} .. {t[-1]:.3f} s)", f"frames covered: {k} of {n}"]
+            if m.encoder_offset_deg is not None or m.encoder_time_offset_s is not None:
+                d = np.degrees(off)
+                lines.append(f"declared offsets ([encoders]): angle {d[0]:+.3f}, {d[1]:+.3f} deg, "
+                             f"clock {tau:+.3f} s (applied to every error)")
+            rep.add("encoders", *lines)
             if k < n:
                 idx = np.flatnonzero(~covered)
+                shifted = f" (read at t{tau:+.3f} s)" if tau else ""
                 rep.problem(f"{enc_path}: samples span {lo:.3f} .. {hi:.3f} s and do not cover "
-                            f"{n - k} of {n} frames ({s.files[idx[0]]} at t={t[idx[0]]:.3f} s "
-                            "first); they are not extrapolated")
+                            f"{n - k} of {n} frames{shifted} ({s.files[idx[0]]} at "
+                            f"t={t[idx[0]]:.3f} s first); they are not extrapolated")
 
     # -- annotations --------------------------------------------------------------
     ann_path = s.root / "annotations.csv"

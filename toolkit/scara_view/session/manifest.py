@@ -94,6 +94,8 @@ class Manifest:
     intrinsics_target: TargetSpec | None = None
     plane_target: TargetSpec | None = None
     raw: dict | None = None
+    encoder_offset_deg: tuple[float, float] | None = None
+    encoder_time_offset_s: float | None = None
 
     @property
     def root(self) -> Path:
@@ -343,6 +345,8 @@ def load_manifest(path) -> Manifest:
     if "plane" in calib:
         plane = _target(path, calib["plane"], "[calibration.plane]", plane=True)
 
+    enc_offset, enc_time = _encoders(path, raw.get("encoders"))
+
     for key in ("name", "description"):
         if key in sess and not isinstance(sess[key], str):
             raise SessionError(path, f"'{key}' must be text, got {sess[key]!r}", "[session]")
@@ -360,4 +364,30 @@ def load_manifest(path) -> Manifest:
         intrinsics_target=intr,
         plane_target=plane,
         raw=raw,
+        encoder_offset_deg=enc_offset,
+        encoder_time_offset_s=enc_time,
     )
+
+
+def _encoders(path, enc) -> tuple[tuple[float, float] | None, float | None]:
+    """``[encoders]``: a known angle offset (degrees, encoder minus vision) and time offset.
+
+    ``offset_deg = [a, b]``: the encoders read ``a``, ``b`` degrees more than
+    the arm's angles in the contract's convention (their zero differs).
+    ``time_offset_s = x``: the encoders' clock runs ``x`` seconds ahead of the
+    frames' (``encoders.csv`` stamps the arm's angle at frame time ``t`` as
+    ``t + x``).
+    """
+    if enc is None:
+        return None, None
+    if not isinstance(enc, dict):
+        raise SessionError(path, "must be a table", "[encoders]")
+    offset = time = None
+    if "offset_deg" in enc:
+        offset = _pair(path, enc["offset_deg"], "offset_deg", "[encoders]", positive=False)
+        if any(not np.isfinite(x) or abs(x) >= 180 for x in offset):
+            raise SessionError(path, f"'offset_deg' must be two angles in (-180, 180) degrees, "
+                               f"got {enc['offset_deg']!r}", "[encoders]")
+    if "time_offset_s" in enc:
+        time = _num(path, enc, "time_offset_s", "[encoders]")
+    return offset, time

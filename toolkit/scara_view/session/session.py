@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..geometry.camera import CameraModel
+from ..geometry.kinematics import wrap_angle
 from ..geometry.plane import PlaneHomography
 from .annotations import read_annotations
 from .calibration_files import read_camera, read_plane
@@ -212,12 +213,33 @@ class Session:
             return None
         return read_encoders(p, self.manifest.counts_per_rev, self.manifest.zero_counts)
 
-    def encoder_angles(self) -> np.ndarray:
-        """``(N, 2)`` encoder angles at the frame times (NaN where not covered)."""
+    @property
+    def encoder_offsets(self) -> tuple[np.ndarray, float]:
+        """The offsets the manifest declares (``[encoders]``): ``(offset_rad (2,), time_offset_s)``.
+
+        Zero where it declares none. ``offset_rad`` is encoder minus arm angle,
+        ``time_offset_s`` the encoders' clock minus the frames'.
+        """
+        m = self.manifest
+        off = np.radians(m.encoder_offset_deg) if m.encoder_offset_deg is not None else np.zeros(2)
+        return np.asarray(off, dtype=np.float64), float(m.encoder_time_offset_s or 0.0)
+
+    def encoder_angles(self, time_offset_s: float | None = None, offset_rad=None) -> np.ndarray:
+        """``(N, 2)`` encoder angles at the frame times (NaN where not covered).
+
+        ``wrap(E(t + time_offset_s) - offset_rad)``: the encoders read at the
+        frame's instant on their own clock, less their angle offset. Either
+        defaults to what the manifest declares (`encoder_offsets`); pass 0 to
+        read ``encoders.csv`` as it is.
+        """
         enc = self.encoders
         if enc is None:
             return np.full((len(self), 2), np.nan)
-        return enc.at(self.times)
+        off, tau = self.encoder_offsets
+        tau = tau if time_offset_s is None else float(time_offset_s)
+        off = off if offset_rad is None else np.asarray(offset_rad, dtype=np.float64).reshape(2)
+        q = enc.at(self.times + tau)
+        return wrap_angle(q - off) if np.any(off) else q
 
     @cached_property
     def annotations(self) -> dict[str, dict[str, np.ndarray]] | None:

@@ -19,7 +19,13 @@ from .render import Lighting, Material
 from .rig import Rig, camera_model
 from .scene import MARKERS, Scene
 from .trajectories import EXPERIMENTS, Motion, encoder_samples, experiment_poses, frame_times
-from .writer import HSV_RANGES, plane_target, write_calibration_photos, write_session
+from .writer import (
+    HSV_RANGES,
+    plane_target,
+    rewrite_encoders,
+    write_calibration_photos,
+    write_session,
+)
 
 __all__ = [
     "EXPERIMENTS",
@@ -39,6 +45,7 @@ __all__ = [
     "plane_board_pose",
     "plane_target",
     "render_board_photo",
+    "rewrite_encoders",
     "write_calibration_photos",
     "write_session",
 ]

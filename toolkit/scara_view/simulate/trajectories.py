@@ -6,7 +6,9 @@ Experiments (paper Sec. V; angles in degrees):
 * ``ii``: joint 2 ``0 -> +90 -> -90 -> 0``, joint 1 at 0;
 * ``iii``: as ``ii`` with joint 1 at -45;
 * ``wander``: both joints random-walk with jumps of up to 15 degrees between
-  frames (seeded), joint 1 within +-100, joint 2 within +-150.
+  frames (seeded), joint 1 within +-100, joint 2 within +-150;
+* ``still``: the arm holds joint 1 = 20, joint 2 = -30 (nothing shows a
+  time offset between the camera and the encoders).
 
 Frames are seconds apart. The arm moves continuously: `Motion` is a
 shape-preserving cubic (PCHIP) through the frame poses at the frame times, so
@@ -22,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-EXPERIMENTS = ("i", "ii", "iii", "wander")
+EXPERIMENTS = ("i", "ii", "iii", "wander", "still")
 _D = np.pi / 180
 
 
@@ -40,7 +42,7 @@ def experiment_poses(experiment: str, n_frames: int, rng: np.random.Generator | 
 
     Parameters
     ----------
-    experiment : {'i', 'ii', 'iii', 'wander'}
+    experiment : {'i', 'ii', 'iii', 'wander', 'still'}
     n_frames : int
     rng : numpy.random.Generator, optional
         For ``wander`` (default seed 0).
@@ -58,6 +60,8 @@ def experiment_poses(experiment: str, n_frames: int, rng: np.random.Generator | 
     elif experiment == "iii":
         q[:, 0] = -45.0 * _D
         q[:, 1] = _sweep(sweep, n_frames)
+    elif experiment == "still":
+        q[:, 0], q[:, 1] = 20.0 * _D, -30.0 * _D
     else:
         rng = rng if rng is not None else np.random.default_rng(0)
         lim = np.array([100.0, 150.0]) * _D
@@ -119,8 +123,9 @@ def encoder_samples(motion: Motion, counts_per_rev=(2000, 2000), rate_hz: float 
 
     The encoders are read at true times ``s_i`` every ``1 / rate_hz`` s (plus
     a uniform jitter of up to `jitter_s`, kept below half a sample interval),
-    from ``margin_s + |time_shift_s|`` before the first frame to as long after
-    the last, and logged as::
+    on a grid through the first frame's time, from ``margin_s + |time_shift_s|``
+    (at least a sample interval) before the first frame to as long after the
+    last, and logged as::
 
         t_i      = s_i + time_shift_s                             (the encoders' clock)
         counts_i = round((angle(s_i) + offset_rad) counts_per_rev / (2 pi))
@@ -138,10 +143,12 @@ def encoder_samples(motion: Motion, counts_per_rev=(2000, 2000), rate_hz: float 
     if not rate_hz > 0:
         raise ValueError(f"encoder rate must be positive, got {rate_hz}")
     step = 1.0 / rate_hz
-    margin = max(margin_s, step) + abs(time_shift_s)
-    t0 = float(motion.times[0]) - margin
-    t1 = float(motion.times[-1]) + margin
-    s = np.arange(t0, t1 + 0.5 * step, step)
+    # The grid is anchored at the first frame, so a shift moves the stamps, not the samples.
+    start = float(motion.times[0])
+    before = int(np.ceil((max(margin_s, step) + abs(time_shift_s)) / step - 1e-9))
+    after = int(np.ceil((float(motion.times[-1]) - start + max(margin_s, step) + abs(time_shift_s))
+                        / step - 1e-9))
+    s = start + step * np.arange(-before, after + 1)
     if jitter_s > 0:
         j = min(jitter_s, 0.45 * step)
         rng = rng if rng is not None else np.random.default_rng(0)

@@ -197,6 +197,53 @@ def write_calibration_photos(out, scene: Scene, rng: np.random.Generator, n_phot
     return {"poses": written, "plane_extra": extra, "plane_pose": (Rb, tb)}
 
 
+def _write_encoders(path: Path, motion: Motion, offset_deg, time_shift_s: float, hz: float,
+                    jitter_s: float, rng: np.random.Generator) -> None:
+    te, counts = encoder_samples(motion, COUNTS_PER_REV, hz, offset_rad=np.radians(offset_deg),
+                                 time_shift_s=time_shift_s, jitter_s=jitter_s, rng=rng)
+    default_clock = jitter_s == 0 and time_shift_s == 0 and hz == ENCODER_HZ
+    tfmt = ".3f" if default_clock else ".5f"
+    _write_csv(path, ["t", "joint1_counts", "joint2_counts"],
+               [[format(a, tfmt), int(c[0]), int(c[1])] for a, c in zip(te, counts, strict=True)])
+
+
+def rewrite_encoders(session, *, offset_deg=(0.0, 0.0), time_shift_s: float = 0.0,
+                     hz: float = ENCODER_HZ, jitter_s: float = 0.0, seed: int = 0) -> Path:
+    """Write a simulated session's ``encoders.csv`` again, with other offsets, rate or jitter.
+
+    The frames do not depend on the encoders, so one rendered session can be
+    read against encoders with several known offsets. The motion is the one
+    the frames were rendered from: the shape-preserving cubic through the true
+    poses at the frame times of ``truth/frames.csv`` (`trajectories.Motion`).
+
+    Parameters
+    ----------
+    session : path
+        A folder written by `write_session`.
+    offset_deg, time_shift_s, hz, jitter_s
+        As `write_session`'s ``encoder_*`` parameters.
+    seed : int
+        Seed of the jitter.
+
+    Returns
+    -------
+    Path
+        The ``encoders.csv`` written.
+    """
+    session = Path(session)
+    truth = session / "truth" / "frames.csv"
+    if not truth.is_file():
+        raise FileNotFoundError(f"{truth}: not a simulated session (no truth/frames.csv)")
+    with open(truth, newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    times = np.array([float(r["t"]) for r in rows])
+    poses = np.array([[float(r["joint1"]), float(r["joint2"])] for r in rows])
+    path = session / "encoders.csv"
+    _write_encoders(path, Motion(times, poses), np.asarray(offset_deg, dtype=np.float64),
+                    float(time_shift_s), float(hz), float(jitter_s), np.random.default_rng([seed, 7]))
+    return path
+
+
 def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 1440),
                   seed: int = 0, lens: str = "fisheye", fps: float = 0.5,
                   distractors: bool = False, plane_offset_mm: float = 0.0,
@@ -213,7 +260,7 @@ def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 14
     ----------
     out : str or Path
         Session folder; must be empty or absent unless `force`.
-    experiment : {'i', 'ii', 'iii', 'wander'}
+    experiment : {'i', 'ii', 'iii', 'wander', 'still'}
         Trajectory (see `trajectories.experiment_poses`).
     n_frames : int
     size : (int, int)
@@ -332,15 +379,8 @@ def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 14
 
     _write_csv(out / "frames.csv", ["file", "t"], frame_rows)
     _write_csv(out / "annotations.csv", ["file", "marker", "u", "v"], ann_rows)
-    te, counts = encoder_samples(motion, COUNTS_PER_REV, encoder_hz,
-                                 offset_rad=np.radians(enc_offset),
-                                 time_shift_s=float(encoder_time_shift_s),
-                                 jitter_s=float(encoder_jitter_s),
-                                 rng=np.random.default_rng([seed, 7]))
-    default_clock = encoder_jitter_s == 0 and encoder_time_shift_s == 0 and encoder_hz == ENCODER_HZ
-    tfmt = ".3f" if default_clock else ".5f"
-    _write_csv(out / "encoders.csv", ["t", "joint1_counts", "joint2_counts"],
-               [[format(a, tfmt), int(c[0]), int(c[1])] for a, c in zip(te, counts, strict=True)])
+    _write_encoders(out / "encoders.csv", motion, enc_offset, float(encoder_time_shift_s),
+                    float(encoder_hz), float(encoder_jitter_s), np.random.default_rng([seed, 7]))
 
     calib = write_calibration_photos(out, scene, np.random.default_rng([seed, 6]),
                                      n_intrinsics, plane, progress=say, photo_format=photo_format)
