@@ -219,3 +219,45 @@ def test_each_joint_has_its_own_coverage_and_gaps():
     j = json.loads(format_json([r]))["rows"][0]["joints"]
     assert j["joint1"]["measured"] == 9 and j["joint1"]["gaps"][0]["missing"] == ["elbow"]
     assert j["joint2"]["gap_frames_by_cause"] == {"outside view": 2}
+
+
+def test_encoder_offsets_in_every_format():
+    from dataclasses import replace
+
+    from scara_view.evaluation.encoder_alignment import Alignment
+
+    status = ["measured"] * 10
+    raw = make_row("exp-i", "default", np.tile([2.0, -1.5], (10, 1)), status)
+    corrected = make_row("exp-i", "default", np.zeros((10, 2)), status)
+    est = Alignment(np.radians([2.0, -1.5]), 0.151, np.radians([0.01, 0.02]), 0.002, True, True,
+                    np.array([10, 10]), np.array([0.04, 0.05]))
+    still = Alignment(np.radians([2.0, -1.5]), 0.0, np.radians([0.01, 0.02]), float("nan"), True,
+                      False, np.array([10, 10]), np.array([0.04, 0.05]),
+                      time_note="the arm did not move")
+    applied = Alignment(np.zeros(2), 0.151)
+    r = replace(raw, estimate=est, applied=applied, applied_from=("none", "auto from default"),
+                raw=raw.summary, corrected=corrected.summary)
+    r2 = replace(r, pipeline="other", estimate=still)
+    text = format_text([r, r2])
+    line = next(x for x in text.splitlines() if x.startswith("exp-i    default") and "+2.000" in x)
+    assert line.split()[2:8] == ["+2.000", "0.010", "-1.500", "0.020", "+0.1510", "0.0020"]
+    assert "exp-i: the tables above apply angle offset none, time offset +0.1510 s (auto from " \
+           "default)" in text
+    assert "exp-i / other: time offset not estimated: the arm did not move" in text
+    other = next(x for x in text.splitlines() if x.startswith("exp-i    other") and "+2.000" in x)
+    assert other.split()[6:8] == ["-", "-"]
+    got = list(csv.DictReader(io.StringIO(format_csv([r, r2]))))
+    assert float(got[0]["encoder_time_offset_s"]) == pytest.approx(0.151)
+    assert got[1]["encoder_time_offset_s"] == "" and got[0]["applied_time_offset_from"] == \
+        "auto from default"
+    assert float(got[0]["raw_joint1_mae_deg"]) == pytest.approx(2.0)
+    assert float(got[0]["corrected_joint1_mae_deg"]) == pytest.approx(0.0, abs=1e-9)
+    j = json.loads(format_json([r, r2]))["rows"]
+    assert j[0]["encoder_offset_deg"] == {"joint1": pytest.approx(2.0), "joint2": pytest.approx(-1.5)}
+    assert j[0]["encoder_time_offset_s"] == pytest.approx(0.151)
+    assert j[1]["encoder_time_offset_s"] is None
+    assert j[1]["encoder_offsets"]["notes"]["time"] == "the arm did not move"
+    assert j[0]["encoder_offsets"]["applied"]["time_from"] == "auto from default"
+    assert j[0]["errors_raw"]["joint2_deg"]["mae"] == pytest.approx(1.5)
+    md = format_markdown([r, r2])
+    assert "**Encoder offsets, estimated per pipeline" in md

@@ -114,3 +114,19 @@ def test_bad_encoders(tmp_path, case):
 def test_track_from_arrays():
     track = EncoderTrack(np.array([0.0, 1.0]), np.array([[0.0, 0.0], [1.0, 2.0]]))
     np.testing.assert_allclose(track.at(0.5), [0.5, 1.0])
+
+
+def test_declared_offsets_apply_unless_overridden(make_session):
+    """[encoders] offset_deg / time_offset_s: the encoders read at t + time_offset, less the offset."""
+    from scara_view.session import Session
+
+    root = make_session(n=3, encoders_csv="t,joint1,joint2\n0,0,0\n2,0.2,-0.2\n")
+    toml = (root / "session.toml").read_text().replace(
+        "[arm]\n", "[encoders]\noffset_deg = [1.0, -1.0]\ntime_offset_s = 0.5\n\n[arm]\n", 1)
+    (root / "session.toml").write_text(toml)
+    s = Session(root)  # frames at 0, 0.5, 1.0 s: read at 0.5, 1.0, 1.5 s
+    off, tau = s.encoder_offsets
+    assert tau == 0.5 and np.allclose(np.degrees(off), [1.0, -1.0])
+    want = np.array([[0.05, -0.05], [0.1, -0.1], [0.15, -0.15]]) - off
+    np.testing.assert_allclose(s.encoder_angles(), want, atol=1e-12)
+    np.testing.assert_allclose(s.encoder_angles(0.0, [0.0, 0.0])[:, 0], [0.0, 0.05, 0.1])
