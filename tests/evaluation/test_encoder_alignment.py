@@ -199,3 +199,13 @@ def test_aligned_encoder_reads_the_encoders_at_the_frames_instant():
 def test_resolution_is_one_count():
     q = np.round(np.linspace(0, 0.3, 200)[:, None] * 2000 / (2 * np.pi)).repeat(2, 1)
     assert encoder_resolution(q * 2 * np.pi / 2000) == pytest.approx(2 * np.pi / 2000)
+
+
+def test_an_offset_beyond_the_search_is_not_guessed():
+    t, motion = rig(seed=1)
+    a = estimate_alignment(t, vision(motion, t), measured(t), log(motion, 1.6),
+                           max_time_offset_s=1.0)
+    assert not a.time_estimated and "edge of the search" in a.time_note
+    b = estimate_alignment(t, vision(motion, t), measured(t), log(motion, 1.6),
+                           max_time_offset_s=2.0)
+    assert abs(b.time_offset_s - 1.6) < 0.01

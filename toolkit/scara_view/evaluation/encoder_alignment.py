@@ -333,25 +333,23 @@ def estimate_alignment(t, angles, measured, curve: EncoderCurve, *,
         tau_c, time_note = _coarse(t, q, m, curve, c_given, max_time_offset_s, grid_s)
         if not time_note:
             fit = _fit(t, q, m, curve, tau_c, c_given, grid_s)
-            if fit is None:
-                time_note = f"fewer than {MIN_FRAMES} measured frames that the encoders cover"
+            if isinstance(fit, str):
+                time_note, fit = fit, None
             else:
                 sigma = float(np.sqrt(fit.cov[0, 0])) if np.isfinite(fit.cov[0, 0]) else np.inf
                 if not sigma <= max_sigma_s:
                     time_note = (_offset_left(t, q, m, curve, fit.tau, c_given)
                                  or _motion_note(t, q, m, curve, fit.tau, sigma, max_sigma_s))
                 elif abs(fit.tau) >= max_time_offset_s - 0.5 * grid_s:
-                    time_note = (f"the best time offset lies at the edge of the search "
-                                 f"(+-{max_time_offset_s:g} s): it may be larger")
+                    time_note = _edge_note(max_time_offset_s)
                 else:
                     tau = fit.tau
         if time_note:
             fit = None
     if fit is None and want_offset:
         fit = _fit(t, q, m, curve, tau, None, 0.0)
-        if fit is None:
-            offset_note = (f"fewer than {MIN_FRAMES} measured frames that the encoders cover "
-                           f"at a time offset of {tau:+.3f} s")
+        if isinstance(fit, str):
+            offset_note, fit = fit, None
     c = c_given if c_given is not None else (fit.c if fit is not None else np.zeros(2))
     c = np.asarray(wrap_angle(c), dtype=np.float64)
     time_ok = want_time and not time_note
@@ -407,6 +405,8 @@ def _coarse(t, q, m, curve, c_given, max_s: float, grid_s: float) -> tuple[float
     if top < STILL_DEG_S:
         return np.nan, _still(len(idx), top)
     best = int(np.argmin(cost))
+    if best in (0, cost.size - 1):
+        return np.nan, _edge_note(max_s)
     # Another local minimum, away from the best, that fits nearly as well: ambiguous.
     local = np.zeros(cost.size, dtype=bool)
     local[1:-1] = (cost[1:-1] <= cost[:-2]) & (cost[1:-1] <= cost[2:])
@@ -416,6 +416,11 @@ def _coarse(t, q, m, curve, c_given, max_s: float, grid_s: float) -> tuple[float
         return np.nan, (f"several time offsets fit about as well ({taus[best]:+.2f} s and "
                         f"{taus[k]:+.2f} s): the arm's motion does not tell them apart")
     return float(taus[best]), ""
+
+
+def _edge_note(max_s: float) -> str:
+    return (f"the best time offset lies at the edge of the search (+-{max_s:g} s): it may be "
+            "larger, or the vision angles lag the arm (a slow filter)")
 
 
 def _still(n: int, top: float) -> str:
@@ -462,20 +467,26 @@ class _Fit:
     fit_tau: bool
 
 
-def _fit(t, q, m, curve, tau0: float, c_given, grid_s: float, tries: int = 6) -> _Fit | None:
+def _fit(t, q, m, curve, tau0: float, c_given, grid_s: float, tries: int = 6) -> _Fit | str:
     """Huber fit of ``(tau, c)`` near `tau0` (``c`` alone when ``grid_s == 0``).
 
     The time offset is bounded to ``tau0 +- 2 grid_s``; a solution on a bound
     starts another fit there (the coarse grid can be a step or two off).
-    Returns None when fewer than `MIN_FRAMES` frames can be used.
+    Returns a note instead when fewer than `MIN_FRAMES` frames can be used, or
+    when the fit does not settle.
     """
     h = 2 * grid_s
+    start = tau0
     for _ in range(tries):
         fit = _fit_once(t, q, m, curve, tau0, c_given, h)
-        if fit is None or h == 0 or abs(fit.tau - tau0) < 0.999 * h:
+        if fit is None:
+            return (f"fewer than {MIN_FRAMES} measured frames that the encoders cover at a time "
+                    f"offset of {tau0:+.3f} s")
+        if h == 0 or abs(fit.tau - tau0) < 0.999 * h:
             return fit
         tau0 = fit.tau  # on the bound: search on from there
-    return None
+    return (f"the fit does not settle: it walked from {start:+.3f} s to {tau0:+.3f} s without "
+            "finding a minimum (the vision angles do not follow the encoders closely enough)")
 
 
 def _fit_once(t, q, m, curve, tau0: float, c_given, h: float) -> _Fit | None:

@@ -302,7 +302,9 @@ def _cell(value, fmt: str) -> str:
     if fmt == "d":
         return str(int(value))
     text = format(float(value), fmt)
-    return text[1:] if text.startswith("-") and float(text) == 0 else text  # no "-0.00"
+    if text.startswith("-") and float(text) == 0:  # no "-0.00"
+        return ("+" if fmt.startswith("+") else "") + text[1:]
+    return text
 
 
 def _plain(value):
