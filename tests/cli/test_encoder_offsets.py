@@ -128,7 +128,7 @@ def test_offsets_declared_in_the_manifest_are_applied(shifted, tmp_path):
     ("--encoder-time-offset", "soon", "seconds"),
 ])
 def test_bad_offsets_are_one_line(shifted, option, value, words):
-    for cmd in ("report", "replay"):
+    for cmd in ("report", "replay", "compare"):
         r = CliRunner().invoke(cli, [cmd, str(shifted), option, value])
         assert r.exit_code == 2 and words in r.output and "Traceback" not in r.output, r.output
 
