@@ -11,6 +11,7 @@ from .. import plugins
 from ..evaluation.report import FORMATS, format_report
 from ..jobs import parse_frame_range, resolve_specs, run_replay_job, stop_on_signals
 from ..jobs.encoder_offsets import OffsetRequest
+from ..jobs.replay_job import check_setup
 from ..pipeline.spec import parse_pipeline
 from ..session.session import Session
 from .main import UserError, friendly_errors
@@ -116,6 +117,8 @@ def report(sessions, pipelines, presets, fmt, output, plots_dir, frames, encoder
     loaded = [Session(p) for p in sessions]
     for s in loaded:
         check_session(s)
+        for w in check_setup(s):
+            click.secho(f"warning: {w}", fg="yellow", err=True)
     ranges = [parse_frame_range(frames, len(s)) for s in loaded]
     for r in ranges:
         if r.note:
@@ -134,8 +137,8 @@ def report(sessions, pipelines, presets, fmt, output, plots_dir, frames, encoder
                 job = run_replay_job(s, specs, frames=rng, progress=lambda _: bar.update(1),
                                      should_stop=stop, label=label,
                                      offsets=OffsetRequest(encoder_offset, encoder_time_offset))
-            for w in job.warnings:
-                click.secho(f"{label}: warning: {w}", fg="yellow", err=True)
+            for note in job.offsets.notes if job.offsets is not None else []:
+                click.secho(f"{label}: warning: {note}", fg="yellow", err=True)
             for idx, why in job.result.skipped:
                 click.secho(f"{label}: frame {idx} skipped: {why}", fg="yellow", err=True)
             rows += job.rows

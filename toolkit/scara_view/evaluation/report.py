@@ -521,10 +521,8 @@ def format_markdown(rows: Sequence[ReportRow], *, max_gaps: int | None = 30) -> 
 
 
 # -- csv and json -----------------------------------------------------------
-CSV_COLUMNS = ID_COLUMNS + [c for c in COVERAGE_COLUMNS[1:-1]] + JOINT_COLUMNS + TIP_COLUMNS
+CSV_COLUMNS = ID_COLUMNS + COVERAGE_COLUMNS[1:-1] + JOINT_COLUMNS + TIP_COLUMNS
 _CSV_JOINT_FIELDS = ("measured", "predicted", "none", "coverage", "gaps", "gap_list")
-
-
 _CSV_APPLIED = ("applied_offset_joint1_deg", "applied_offset_joint2_deg", "applied_offset_from",
                 "applied_time_offset_s", "applied_time_offset_from")
 
@@ -538,6 +536,28 @@ def csv_header() -> list[str]:
 
 def _gap_list(gaps) -> str:
     return "; ".join(f"{g.frames_text} {g.cause}" for g in gaps)
+
+
+def csv_record(r: ReportRow) -> dict:
+    """One session and pipeline as the flat record of `format_csv` (plain values, None for NaN)."""
+    both = CoverageRow(r, BOTH)
+    vals = [_plain(c.get(both if c in COVERAGE_COLUMNS else r)) for c in CSV_COLUMNS]
+    vals += [r.has_encoders, r.gap_frames, _gap_list(r.gaps)]
+    for j in JOINTS:
+        cov = r.coverage_of(j)
+        vals += [cov.measured, cov.predicted, cov.none, _plain(cov.fraction),
+                 len(r.gaps_of(j)), _gap_list(r.gaps_of(j))]
+    vals += [_plain(c.get(r)) for c in OFFSET_COLUMNS]
+    a = r.applied
+    vals += ([_plain(float(a.offset_deg[0])), _plain(float(a.offset_deg[1])), r.applied_from[0],
+              _plain(float(a.time_offset_s)), r.applied_from[1]] if a is not None
+             else [0.0, 0.0, "none", 0.0, "none"])
+    return dict(zip(csv_header(), vals, strict=True))
+
+
+def csv_cell(v) -> str:
+    """A record's value as a CSV cell: empty for None, floats in full."""
+    return "" if v is None else (repr(v) if isinstance(v, float) else str(v))
 
 
 def format_csv(rows: Sequence[ReportRow]) -> str:
@@ -554,19 +574,7 @@ def format_csv(rows: Sequence[ReportRow]) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(csv_header())
     for r in rows:
-        both = CoverageRow(r, BOTH)
-        vals = [_plain(c.get(both if c in COVERAGE_COLUMNS else r)) for c in CSV_COLUMNS]
-        vals += [r.has_encoders, r.gap_frames, _gap_list(r.gaps)]
-        for j in JOINTS:
-            cov = r.coverage_of(j)
-            vals += [cov.measured, cov.predicted, cov.none, _plain(cov.fraction),
-                     len(r.gaps_of(j)), _gap_list(r.gaps_of(j))]
-        vals += [_plain(c.get(r)) for c in OFFSET_COLUMNS]
-        a = r.applied
-        vals += ([_plain(float(a.offset_deg[0])), _plain(float(a.offset_deg[1])), r.applied_from[0],
-                  _plain(float(a.time_offset_s)), r.applied_from[1]] if a is not None
-                 else [0.0, 0.0, "none", 0.0, "none"])
-        w.writerow(["" if v is None else (repr(v) if isinstance(v, float) else v) for v in vals])
+        w.writerow([csv_cell(v) for v in csv_record(r).values()])
     return buf.getvalue()
 
 

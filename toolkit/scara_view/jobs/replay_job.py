@@ -26,7 +26,9 @@ from ..pipeline.export import EstimateWriter
 from ..pipeline.replay import ReplayResult, build_pipelines, replay
 from ..pipeline.spec import PipelineSpec
 from ..rerun_log.frames import ReplayLogger
+from ..session.calibration_files import plane_rms_problem
 from ..session.session import Session
+from ..tune.sanity import for_session as colour_sanity
 from .encoder_offsets import EncoderOffsets, OffsetRequest, estimate, known
 from .selection import FrameRange
 
@@ -74,9 +76,12 @@ class ReplayJobResult:
     specs : list of PipelineSpec
     tol_mm : list of float
         The geometric gate each pipeline used (`Pipeline.tol`).
+    colour : list of str
+        Colour sanity findings over the processed frames (`tune.sanity`).
     offsets : EncoderOffsets or None
-        The encoder offsets applied (given, declared or estimated) and each
-        pipeline's estimate (`encoder_offsets.estimate`).
+        The encoder offsets applied (given, declared or estimated), each
+        pipeline's estimate (`encoder_offsets.estimate`) and the notes on an
+        ``auto`` that could not be estimated.
     """
 
     result: ReplayResult
@@ -89,6 +94,7 @@ class ReplayJobResult:
     warnings: list[str] = field(default_factory=list)
     specs: list[PipelineSpec] = field(default_factory=list)
     tol_mm: list[float] = field(default_factory=list)
+    colour: list[str] = field(default_factory=list)
     offsets: EncoderOffsets | None = None
 
     @property
@@ -113,8 +119,11 @@ class ReplayJobResult:
         return self.processed / self.elapsed_s if self.elapsed_s > 0 else float("nan")
 
 
-def check_calibration(session: Session) -> list[str]:
-    """Set-up problems that keep a replay from giving angles, as warning lines.
+def check_setup(session: Session) -> list[str]:
+    """Set-up problems that keep a replay from giving angles it can trust, as warning lines.
+
+    No calibration; a ``plane.yaml`` whose own RMS says it cannot be right;
+    encoder angles that look like degrees.
 
     Raises
     ------
@@ -136,6 +145,12 @@ def check_calibration(session: Session) -> list[str]:
             f"{session.calibration_dir / 'camera.yaml'}: calibrated for {cam.image_size[0]}x"
             f"{cam.image_size[1]} but the frames are {session.image_size[0]}x"
             f"{session.image_size[1]}")
+    if session.plane is not None:
+        bad_fit = plane_rms_problem(session.calibration_dir / "plane.yaml", session.plane)
+        if bad_fit:
+            warnings.append(bad_fit)
+    if session.encoders is not None:
+        warnings += session.encoders.unit_problems(session.root / "encoders.csv")
     return warnings
 
 
@@ -179,11 +194,11 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
     Raises
     ------
     ValueError
-        A set-up that cannot run (see `check_calibration`, bad plugin options).
+        A set-up that cannot run (see `check_setup`, bad plugin options).
     """
     frames = frames or FrameRange(0, len(session), 1)
     offsets = offsets or OffsetRequest()
-    warnings = check_calibration(session)
+    warnings = check_setup(session)
     pipes = build_pipelines(session, specs)
     start = known(session, offsets)
     consumers = []
@@ -208,6 +223,9 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
             written[0] += len(estimates)
 
         consumers.append(write)
+    sanity = colour_sanity(session)
+    if sanity is not None:
+        consumers.append(sanity.consume)
     t0 = time.perf_counter()
     try:
         result = replay(session, pipes, start=frames.start, stop=frames.stop, step=frames.step,
@@ -216,7 +234,8 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
                                                               start.applied.offset_rad))
         elapsed = time.perf_counter() - t0
         found = estimate(result, offsets, start)
-        if session.encoders is not None and result.frames and not found.applied.same_offsets(start.applied):
+        if (session.encoders is not None and result.frames
+                and not found.applied.same_offsets(start.applied)):
             result.encoder = aligned_encoder(session.encoders.at, result.traces[0].t, found.applied)
         if logger is not None and not logger.encoder_live:
             logger.log_encoder_track(result.frames, result.traces[0].t if result.traces else [],
@@ -237,5 +256,5 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
     rows = report_rows(result, label=label, estimates=found.estimates, applied=found.applied,
                        applied_from=(found.angle_from, found.time_from))
     return ReplayJobResult(result, rows, frames, elapsed, None if export is None else Path(export),
-                           written[0], replaced, warnings + found.notes, list(specs),
-                           [p.tol for p in pipes], found)
+                           written[0], replaced, warnings, list(specs), [p.tol for p in pipes],
+                           sanity.lines() if sanity is not None else [], found)

@@ -84,6 +84,28 @@ def offset_lines(job: ReplayJobResult) -> list[tuple[str, str]]:
     return out
 
 
+def off_the_arm(trace, tol_mm: float, share: float = 0.5) -> list[tuple[str, int, float]]:
+    """Markers whose candidates land far off the arm's circles in most frames.
+
+    A candidate more than ``4 tol_mm`` off the circle it must lie on is not a
+    rough calibration but a wrong one (or wrong link lengths), when it happens
+    in at least `share` of the frames.
+
+    Returns
+    -------
+    list of (marker, frames, median mm off)
+    """
+
+    out = []
+    n = len(trace.frames)
+    for name, misfits in trace.marker_misfit.items():
+        m = np.asarray(misfits, dtype=np.float64)
+        far = m[np.isfinite(m) & (m > 4 * tol_mm)]
+        if n and far.size >= max(2, share * n):
+            out.append((name, int(far.size), float(np.median(far))))
+    return out
+
+
 def summary_lines(job: ReplayJobResult, *, table: bool = True) -> list[tuple[str, str]]:
     """The lines printed after a replay job.
 
@@ -121,6 +143,8 @@ def summary_lines(job: ReplayJobResult, *, table: bool = True) -> list[tuple[str
         out.append((INFO, format_summary_table(summaries)))
     if res.session.encoders is not None:
         out += offset_lines(job)
+    if job.offsets is not None:
+        out.extend((WARN, f"warning: {note}") for note in job.offsets.notes)
     for i, r in enumerate(job.rows):
         parts = []
         for k, j in enumerate(JOINTS):
@@ -133,8 +157,17 @@ def summary_lines(job: ReplayJobResult, *, table: bool = True) -> list[tuple[str
         if parts:
             out.append((INFO, f"{r.pipeline}: without a measurement: " + "; ".join(parts)))
         causes = r.frames_by_cause()
-        if causes.get(REJECTED_GEOMETRY, 0) >= max(2, 0.2 * r.summary.frames) and i < len(job.specs):
+        far = off_the_arm(res.traces[i], job.tol_mm[i]) if i < len(job.specs) else []
+        for name, k, off in far:
+            out.append((WARN, f"{r.pipeline}: the {name} candidates land far off the arm's "
+                              f"circles in {k} of {r.summary.frames} frames (median {off:.0f} mm "
+                              f"off, gate {job.tol_mm[i]:.0f} mm): the calibration (plane.yaml) "
+                              "or [arm] link_lengths_mm does not fit this rig; check "
+                              "`scara-view info`, then recalibrate"))
+        if (not far and causes.get(REJECTED_GEOMETRY, 0) >= max(2, 0.2 * r.summary.frames)
+                and i < len(job.specs)):
             out.append((WARN, geometry_hint(job.specs[i], job.tol_mm[i])))
+    out.extend((WARN, f"warning: {line}") for line in job.colour)
     if job.stopped:
         last = job.last_frame
         upto = f"up to frame {last}" if last is not None else "before the first frame"

@@ -75,6 +75,9 @@ class FrameEstimate:
 
     ``status`` is both joints together (`combined_status`): ``measured`` only
     when both are; ``none`` when either is ``none``.
+    ``tip_world`` is the tip minus the base in mm: the contract's world frame,
+    whose origin is the base as the pipeline measures it (the export's
+    ``x_tip_mm``, ``y_tip_mm``); it has a value with joint 2.
     """
 
     index: int

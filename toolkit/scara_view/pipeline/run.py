@@ -13,22 +13,26 @@ Per frame::
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .. import plugins
 from ..detectors.base import (
     FRAME_UNREADABLE,
+    NO_CALIBRATION,
     OUTSIDE_VIEW,
     MarkerObservation,
     SearchHint,
 )
+from ..detectors.sizes import marker_sizes
 from ..geometry.camera import CameraModel
 from ..geometry.kinematics import JOINT_ROLES, joint_angles
 from ..geometry.plane import PlaneHomography
 from ..session.frames import Frame
 from ..session.manifest import Manifest
 from ..trackers.base import LOST, MEASURED, PREDICTED
-from .association import Constraint, candidates_world, choose
+from .association import REJECTED_GEOMETRY, Constraint, best_pair, candidate_costs, candidates_world, choose
 from .estimate import NONE, FrameEstimate, MarkerEstimate, combined_status
 from .spec import PipelineSpec
 
@@ -98,13 +102,19 @@ class Pipeline:
         tol = geometry_tol_mm if geometry_tol_mm is not None else spec.tol_mm
         self.tol = tol if tol is not None else max(20.0, 0.06 * self.L1)
         self.search_sigmas = search_sigmas
+        # Each marker's apparent size: the manifest's diameter_px, else the calibration's
+        # geometry, else a wide range (detectors.sizes); a detector's own options still win.
+        self.sizes = marker_sizes(manifest.markers, self.image_size, camera, plane,
+                                  manifest.link_lengths_mm)
+        self.markers = tuple(replace(m, diameter_px=self.sizes[m.name].pair)
+                             for m in manifest.markers)
         det_cls = plugins.load("detector", spec.detector)
         det_opts = dict(spec.detector_options)
         if getattr(det_cls, "uses_annotations", False):
             det_opts.setdefault("annotations", annotations)
         try:
             check_numeric_options(det_cls, det_opts, f"detector {spec.detector!r}")
-            self.detector = det_cls(manifest.markers, self.image_size, camera, **det_opts)
+            self.detector = det_cls(self.markers, self.image_size, camera, **det_opts)
         except (TypeError, ValueError) as e:
             raise ValueError(f"pipeline {spec.name!r}: detector {spec.detector!r}: {e}") from None
         trk_cls = plugins.load("tracker", spec.tracker)
@@ -218,7 +228,10 @@ class Pipeline:
             obs[base_name] = choose(o, wb, Constraint(B, 0.0, tol_b), uv, s)
             if obs[base_name].found:
                 taken[base_name] = obs[base_name].uv
-                if self.spec.base == "detected" and wb is not None:
+                # The elbow's circle is centred on this detection when the base is tracked,
+                # and on the first one ever (base=fixed has no mean yet: the calibration's
+                # origin may be tens of mm off the base).
+                if wb is not None and (self.spec.base == "detected" or self._base_n == 0):
                     B = plane.pixel_to_world(cam, obs[base_name].uv)
         # Elbow: on the circle of radius L1 around the base; not the base's blob.
         o = obs[elbow_name]
@@ -229,7 +242,19 @@ class Pipeline:
             near_base = np.linalg.norm(we - B[None, :], axis=1) < max(self.tol, 0.25 * self.L1)
             excl = near_base if excl is None else (excl | near_base)
         uv, s = pr(elbow_name)
-        obs[elbow_name] = choose(o, we, Constraint(B, self.L1, self.tol), uv, s, excl)
+        c_elbow = Constraint(B, self.L1, self.tol)
+        if we is not None and len(we) > 1:
+            # Elbow and tip together: of the elbow candidates on their circle, the one whose
+            # tip is where link 2 puts it wins (a leaf on the elbow's circle has no tip).
+            cost, _ = candidate_costs(o, we, c_elbow, uv, s, excl)
+            if np.isfinite(cost).sum() > 1:
+                to = obs[tip_name]
+                tuv, ts = pr(tip_name)
+                i = best_pair(cost, we, to, candidates_world(cam, plane, to), self.L2, self.tol,
+                              tuv, ts)
+                if i is not None:
+                    excl = np.arange(len(we)) != i
+        obs[elbow_name] = choose(o, we, c_elbow, uv, s, excl)
         E = None
         if obs[elbow_name].found and cam is not None and plane is not None:
             E = plane.pixel_to_world(cam, obs[elbow_name].uv)
@@ -237,13 +262,19 @@ class Pipeline:
         o = obs[tip_name]
         wt = candidates_world(cam, plane, o)
         uv, s = pr(tip_name)
-        if E is not None:
-            c = Constraint(E, self.L2, self.tol)
-        else:
-            # Without an elbow, the tip lies within an annulus around the base.
-            c = Constraint(B, 0.5 * (self.L1 + self.L2 + abs(self.L1 - self.L2)),
+        # Without an elbow, the tip lies within an annulus around the base.
+        reach = Constraint(B, 0.5 * (self.L1 + self.L2 + abs(self.L1 - self.L2)),
                            0.5 * (self.L1 + self.L2 - abs(self.L1 - self.L2)) + self.tol)
-        obs[tip_name] = choose(o, wt, c, uv, s)
+        c = Constraint(E, self.L2, self.tol) if E is not None else reach
+        tip = choose(o, wt, c, uv, s)
+        if E is not None and not tip.found and tip.reason_code == REJECTED_GEOMETRY:
+            k = int(np.isfinite(candidate_costs(tip, wt, reach)[0]).sum())
+            if k:
+                # A tip where the arm can reach, but not L2 from this elbow: the elbow may be the
+                # one that is wrong (a leaf on its circle), so say so instead of blaming the tip.
+                tip = replace(tip, reason=f"{tip.reason}; {k} within the arm's reach: the "
+                                          f"{elbow_name} may be on something else")
+        obs[tip_name] = tip
         return obs
 
     @staticmethod
@@ -277,6 +308,9 @@ class Pipeline:
                 uv = self._base_pixel()
                 uv = np.full(2, np.nan) if uv is None else np.asarray(uv, dtype=np.float64)
                 status, reason, tr = (MEASURED if np.all(np.isfinite(uv)) else LOST), "", None
+                if status == LOST and not self._calibrated:
+                    # base=origin puts the base at the plane's origin: no plane, no base.
+                    reason = f"{NO_CALIBRATION}: base={self.spec.base} needs plane.yaml to place it"
             world = np.full(2, np.nan)
             if cam is not None and plane is not None and np.all(np.isfinite(uv)):
                 world = plane.pixel_to_world(cam, uv)

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .annotations import read_annotations
-from .calibration_files import read_camera, read_plane
+from .calibration_files import plane_rms_problem, read_camera, read_plane
 from .errors import SessionError
 from .session import Session
 
@@ -59,7 +59,8 @@ def _fmt_range(r) -> str:
 
 
 def inspect_session(session: Session, *, decode: bool = True,
-                    progress: Callable | None = None) -> SessionReport:
+                    progress: Callable | None = None,
+                    on_frame: Callable | None = None) -> SessionReport:
     """Look at every part of a session.
 
     Parameters
@@ -71,6 +72,9 @@ def inspect_session(session: Session, *, decode: bool = True,
     progress : callable, optional
         ``progress(iterable, length) -> iterable``, wrapped around the frame
         loop (``click.progressbar`` for long sessions).
+    on_frame : callable, optional
+        Called with each decoded `Frame` (more checks, such as the colour
+        sanity of ``scara-view info``, without decoding twice).
 
     Returns
     -------
@@ -101,6 +105,8 @@ def inspect_session(session: Session, *, decode: bool = True,
                 bad.append(f.error)
                 continue
             sz = (f.image.shape[1], f.image.shape[0])
+            if on_frame is not None and (size is None or sz == size):
+                on_frame(f)
             if size is None:
                 size = sz
             elif sz != size:
@@ -171,6 +177,9 @@ def inspect_session(session: Session, *, decode: bool = True,
         else:
             rms = f"rms {plane.rms_mm:.3f} mm" if np.isfinite(plane.rms_mm) else "rms unknown"
             lines.append(f"plane.yaml: {rms}")
+            bad_fit = plane_rms_problem(plane_path, plane)
+            if bad_fit:
+                rep.problem(bad_fit)
             if not cam_path.is_file():
                 rep.problem(f"{plane_path}: present without camera.yaml (pixels cannot be "
                             "undistorted to the plane)")
@@ -208,6 +217,8 @@ def inspect_session(session: Session, *, decode: bool = True,
                 lines.append(f"declared offsets ([encoders]): angle {d[0]:+.3f}, {d[1]:+.3f} deg, "
                              f"clock {tau:+.3f} s (applied to every error)")
             rep.add("encoders", *lines)
+            for p in enc.unit_problems(enc_path):
+                rep.problem(p)
             if k < n:
                 idx = np.flatnonzero(~covered)
                 shifted = f" (read at t{tau:+.3f} s)" if tau else ""
