@@ -81,9 +81,9 @@ def report(sessions, pipelines, presets, fmt, output, plots_dir, frames, encoder
     Runs each pipeline over each session (no Rerun recording) and prints, per
     session and pipeline, the paper's tables: joint-angle error mean and std in
     degrees per joint, end-effector position error mean and std in mm, plus
-    MAE, RMSE and 95th percentile, the coverage (share of frames with a
-    measured estimate) and every gap (a run of frames without one) with its
-    cause: outside view, frame unreadable, rejected by tracker, rejected by
+    MAE, RMSE and 95th percentile, each joint's coverage (share of frames
+    where it was measured: joint 1 needs base and elbow, joint 2 all three
+    markers) and every gap (a run of frames without) with its cause: outside view, frame unreadable, rejected by tracker, rejected by
     geometry, rejected size/shape, colour test failed, not annotated, unknown.
 
     Encoders are rarely the truth: each pipeline's estimate of their constant
