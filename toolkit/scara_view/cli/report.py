@@ -83,8 +83,9 @@ def report(sessions, pipelines, presets, fmt, output, plots_dir, frames, encoder
     degrees per joint, end-effector position error mean and std in mm, plus
     MAE, RMSE and 95th percentile, each joint's coverage (share of frames
     where it was measured: joint 1 needs base and elbow, joint 2 all three
-    markers) and every gap (a run of frames without) with its cause: outside view, frame unreadable, rejected by tracker, rejected by
-    geometry, rejected size/shape, colour test failed, not annotated, unknown.
+    markers) and every gap (a run of frames without) with its cause: outside
+    view, frame unreadable, rejected by tracker, rejected by geometry, rejected
+    size/shape, colour test failed, not annotated, unknown.
 
     Encoders are rarely the truth: each pipeline's estimate of their constant
     angle offset per joint (encoder - vision) and of their clock's offset
