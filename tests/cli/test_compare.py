@@ -46,9 +46,14 @@ def test_compare_exports_one_row_per_frame_and_pipeline(compared):
     for x in rows:
         assert x["file"] == f"frame_{int(x['frame']):04d}.jpg"
         assert x["status"] in ("measured", "predicted", "none")
-        # a value is empty exactly when nothing could be estimated
-        values = [x[c] for c in ("joint1", "joint2", "x_tip_mm", "y_tip_mm")]
-        assert (values == [""] * 4) if x["status"] == "none" else ("" not in values), x
+        # a value is empty exactly when it could not be estimated: each joint by its own
+        # status (joint 1 needs base and elbow; joint 2 and the tip all three markers)
+        assert (x["joint1"] == "") == (x["status_joint1"] == "none"), x
+        values = [x[c] for c in ("joint2", "x_tip_mm", "y_tip_mm")]
+        assert (values == [""] * 3) if x["status_joint2"] == "none" else ("" not in values), x
+        both = {x["status_joint1"], x["status_joint2"]}
+        assert x["status"] == ("none" if "none" in both else
+                               "measured" if both == {"measured"} else "predicted"), x
         if x["status"] == "measured":
             assert all(x[f"status_{m}"] == "measured" for m in ("base", "elbow", "tip")), x
         else:

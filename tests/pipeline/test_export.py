@@ -46,7 +46,8 @@ def test_export_follows_the_contract(synth, tmp_path):
     assert cols[:9] == ["frame", "file", "t", "pipeline", "status", "joint1", "joint2",
                         "x_tip_mm", "y_tip_mm"]
     assert cols[9:15] == ["u_base", "v_base", "u_elbow", "v_elbow", "u_tip", "v_tip"]
-    assert cols[15:] == ["status_base", "reason_base", "status_elbow", "reason_elbow",
+    assert cols[15:17] == ["status_joint1", "status_joint2"]  # ours, after the contract's
+    assert cols[17:] == ["status_base", "reason_base", "status_elbow", "reason_elbow",
                          "status_tip", "reason_tip"]
 
     j1 = np.radians([10, 90, 10])  # the middle frame is out of view
@@ -57,6 +58,9 @@ def test_export_follows_the_contract(synth, tmp_path):
     assert [float(r["t"]) for r in rows] == [0.0, 1.0, 2.0]
     assert {r["pipeline"] for r in rows} == {"contour+kalman"}
     assert [r["status"] for r in rows] == ["measured", "predicted", "measured"]
+    # each joint's status: the elbow and the tip coast in the middle frame, so both joints do
+    assert [(r["status_joint1"], r["status_joint2"]) for r in rows] == [
+        ("measured", "measured"), ("predicted", "predicted"), ("measured", "measured")]
     for r in (rows[0], rows[2]):
         assert abs(float(r["joint1"]) - j1[0]) < np.radians(0.05)
         assert abs(float(r["joint2"]) - j2) < np.radians(0.1)
@@ -129,3 +133,26 @@ def test_an_existing_export_survives_an_interrupted_one(tmp_path, synth):
     (row,) = _export(synth, out, [frame])
     assert row["frame"] == "0" and row["status"] == "measured"
     assert [x.name for x in tmp_path.iterdir()] == ["est.csv"]
+
+
+def test_a_lost_tip_leaves_joint1_and_empties_joint2(synth, tmp_path):
+    names = synth.manifest.marker_names
+    p = Pipeline(parse_pipeline("default"), synth.manifest, synth.size, camera=synth.camera,
+                 plane=synth.plane)
+    out = tmp_path / "est.csv"
+    with EstimateWriter(out, names) as w:
+        for i in range(3):
+            w.write(p.step(synth.frame(i, 0.3, 0.2)))
+        for i in range(3, 12):  # the tip hidden long enough for the tracker to drop it
+            w.write(p.step(synth.frame(i, 0.3, 0.2, hide=("tip",))))
+    last = list(csv.DictReader(out.open()))[-1]
+    assert last["status"] == "none" and last["status_joint2"] == "none"
+    assert last["joint2"] == "" and last["x_tip_mm"] == ""
+    assert last["status_joint1"] == "measured"
+    assert abs(np.degrees(float(last["joint1"]) - 0.3)) < 0.2
+
+
+def test_joint_status_columns_do_not_clash_with_a_marker_named_joint1():
+    cols = export_columns(["joint1", "joint2", "end"])
+    assert len(cols) == len(set(cols))
+    assert "joint1_status" in cols and "status_joint1" in cols  # the marker's own column

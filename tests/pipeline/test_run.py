@@ -4,8 +4,11 @@ import numpy as np
 import pytest
 
 from scara_view.detectors.synthetic import GREEN_BGR, RED_BGR, Blob
+from scara_view.geometry.kinematics import JOINT_ROLES
 from scara_view.pipeline import Pipeline, parse_pipeline
 from scara_view.session.frames import Frame
+
+ROLES = ("base", "elbow", "tip")
 
 
 def _pipeline(synth, text="default", **kw):
@@ -71,8 +74,8 @@ def test_out_of_view_frames_are_never_measured(synth):
     for i, a in enumerate(angles):
         est = p.step(synth.frame(i, a, 0.0))
         statuses.append(est.status)
-        visible = synth.camera.in_view(synth.true_pixels(a, 0.0), margin=2)
-        for name, seen in zip(("base", "elbow", "tip"), visible, strict=True):
+        visible = synth.camera.in_view(synth.true_pixels(a, 0.0), margin=2)  # base, elbow, tip
+        for name, seen in zip(ROLES, visible, strict=True):
             me = est.markers[name]
             # a marker out of view is never measured and says why; one in view needs no excuse
             assert (me.status == "measured") == (me.reason == ""), (i, name, me.status, me.reason)
@@ -80,10 +83,15 @@ def test_out_of_view_frames_are_never_measured(synth):
                 assert me.status != "measured" and me.reason, (i, name)
         if not visible.all():
             assert est.status != "measured", i
-        # a coasting tracker's guess is exported as such; without one the angles are empty
-        assert np.isnan(est.joint1) == (est.status == "none"), (i, est.status)
-        if est.status == "measured":
-            assert abs(np.degrees(est.joint1 - a)) < 0.05
+        # Each joint on its own: not measured when a marker it needs is out of view; a
+        # coasting tracker's guess is exported as such, without one the angle is empty.
+        for k, (joint, truth) in enumerate(zip(JOINT_ROLES, (a, 0.0), strict=True)):
+            st, value = est.joint_status[k], (est.joint1, est.joint2)[k]
+            if not visible[[ROLES.index(r) for r in JOINT_ROLES[joint]]].all():
+                assert st != "measured", (i, joint)
+            assert np.isnan(value) == (st == "none"), (i, joint, st)
+            if st == "measured":
+                assert abs(np.degrees(value - truth)) < 0.05, (i, joint)
     assert statuses[0] == "measured" and statuses[-1] == "measured"  # re-acquired
     assert "predicted" in statuses  # the tracker coasted through the first frames out of view
     est = p.step(synth.frame(10, np.radians(90), 0.0))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 
 import click
@@ -27,7 +28,15 @@ def _pair(ctx, param, value):
     try:
         a, b = (float(v) for v in value.split(","))
     except ValueError:
-        raise click.BadParameter(f"{value!r} is not two numbers DEG1,DEG2, e.g. 50,60") from None
+        raise click.BadParameter(f"{value!r} is not two numbers DEG1,DEG2, e.g. 50,60 or "
+                                 "2.0,-1.5") from None
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise click.BadParameter(f"{value!r}: both numbers must be finite")
+    return a, b
+
+
+def _limits(ctx, param, value):
+    a, b = _pair(ctx, param, value)
     if not (a > 0 and b > 0):
         raise click.BadParameter(f"{value!r}: both limits must be positive degrees")
     return a, b
@@ -35,9 +44,10 @@ def _pair(ctx, param, value):
 
 @click.command("simulate")
 @click.argument("out", type=click.Path(file_okay=False))
-@click.option("--experiment", "-e", type=click.Choice(["i", "ii", "iii", "wander"]), default="i",
-              show_default=True, help="i: joint 1 sweeps; ii: joint 2 sweeps; iii: ii at "
-              "joint1 = -45 deg; wander: random jumps of up to 15 deg.")
+@click.option("--experiment", "-e", type=click.Choice(["i", "ii", "iii", "wander", "still"]),
+              default="i", show_default=True, help="i: joint 1 sweeps; ii: joint 2 sweeps; iii: "
+              "ii at joint1 = -45 deg; wander: random jumps of up to 15 deg; still: the arm holds "
+              "one pose.")
 @click.option("--frames", "-n", "n_frames", type=click.IntRange(min=2), default=60,
               show_default=True, help="Number of frames.")
 @click.option("--size", default="1920x1440", callback=_size, show_default=True,
@@ -74,15 +84,28 @@ def _pair(ctx, param, value):
               default=15.0, show_default=True, metavar="DEG",
               help="wander: the largest step of each joint between frames.")
 @click.option("--joint-range", "joint_range", default="100,150", show_default=True,
-              metavar="DEG1,DEG2", callback=_pair,
+              metavar="DEG1,DEG2", callback=_limits,
               help="wander: joint 1 stays within +-DEG1, joint 2 within +-DEG2 "
               "(e.g. 50,60 keeps the arm in the default lens's view).")
+@click.option("--encoder-offset-deg", "encoder_offset", callback=_pair, default="0,0",
+              show_default=True, metavar="DEG1,DEG2",
+              help="The encoders read DEG1, DEG2 degrees more than the true angles (a zero that "
+                   "differs from the vision zero); `report` should find them again.")
+@click.option("--encoder-time-shift", type=float, default=0.0, show_default=True, metavar="S",
+              help="encoders.csv's clock runs S seconds ahead of the frames' (a latency; "
+                   "negative: behind); `report` should find S again.")
+@click.option("--encoder-rate", type=click.FloatRange(min=0, min_open=True), default=20.0,
+              show_default=True, metavar="HZ", help="Encoder sample rate.")
+@click.option("--encoder-jitter", type=click.FloatRange(min=0), default=0.0, show_default=True,
+              metavar="S", help="Jitter of the encoder sample times (uniform, up to S seconds; "
+                                "at most 0.45 of a sample interval).")
 @click.option("--name", default=None, help="Session name (default sim-<experiment>).")
 @click.option("--force", is_flag=True, help="Overwrite the session files in a non-empty OUT.")
 @friendly_errors
 def simulate(out, experiment, n_frames, size, seed, lens, fps, distractors, plane_offset,
              plane_target, calibration, intrinsics_photos, image_format, photo_format, fov_deg,
-             exposure_ms, max_jump_deg, joint_range, name, force):
+             exposure_ms, max_jump_deg, joint_range, encoder_offset, encoder_time_shift,
+             encoder_rate, encoder_jitter, name, force):
     """Render a session of the paper's SCARA rig into OUT, with the truth in OUT/truth/.
 
     \b
@@ -91,6 +114,8 @@ def simulate(out, experiment, n_frames, size, seed, lens, fps, distractors, plan
       scara-view simulate /tmp/wander -e wander --size 960x720 --distractors --calibration truth
       scara-view simulate /tmp/jumps -e wander --joint-range 50,60 --exposure 150 --distractors
       scara-view simulate /tmp/wide -e i --fov 165
+      scara-view simulate /tmp/shifted -e wander --calibration truth --encoder-time-shift 0.15 \
+          --encoder-offset-deg 2.0,-1.5
     """
     from ..simulate.writer import write_session
 
@@ -101,7 +126,9 @@ def simulate(out, experiment, n_frames, size, seed, lens, fps, distractors, plan
         calibration=calibration, image_format=image_format, photo_format=photo_format,
         n_intrinsics=intrinsics_photos, fov_deg=fov_deg, exposure_ms=exposure_ms,
         max_jump_deg=max_jump_deg, joint_range_deg=joint_range,
-        name=name, force=force, progress=lambda msg: click.echo(msg, err=True),
+        encoder_offset_deg=encoder_offset, encoder_time_shift_s=encoder_time_shift,
+        encoder_hz=encoder_rate, encoder_jitter_s=encoder_jitter, name=name, force=force,
+        progress=lambda msg: click.echo(msg, err=True),
     )
     click.echo(f"wrote session {path}: {n_frames} frames ({(n_frames - 1) / fps:g} s of recording "
                f"at {fps:g} frames/s); rendering took {time.perf_counter() - t0:.1f} s")

@@ -280,27 +280,32 @@ def motion_smear(outline) -> tuple[np.ndarray, float, float, float] | None:
 
 
 def edge_is_smeared(image, centre, radius, length, angle) -> bool:
-    """Whether an elongated blob's edge is soft along its long axis and sharp across it.
+    """Whether an elongated blob's edge is soft at both ends of its long axis, sharp across it.
 
-    Motion blur over ``b`` pixels leaves an edge that falls about ``1 / b``
-    per pixel along the motion and stays sharp across it; a sphere drawn as
-    an ellipse (off a pinhole's axis, or a lentil of a marker) is sharp all
-    round. `circle.edge_sharpness` on rays within 25 degrees of either axis:
-    smeared when the long axis's edge is less than half as steep.
+    Motion blur over ``b`` pixels leaves an edge that falls about ``2 / b``
+    per pixel at both ends of the motion and stays sharp across it. A blob
+    elongated otherwise is not smeared: a sphere drawn as an ellipse (off a
+    pinhole's axis, or a lentil of a marker) is sharp all round, and a sphere
+    whose shaded side blends into a dark object behind it (a link) is soft at
+    that end only. `circle.edge_sharpness` on rays within 25 degrees of each
+    end and of the cross axis: smeared when each end is less than 0.6 times
+    as steep as the sides. (On the simulator's demo, whose spheres sit on the
+    black links, a one-sided test took 30 of 40 frames' elbows for smears.)
     """
     spread = np.radians(np.linspace(-25, 25, 5))
-    along = np.concatenate([angle + spread, angle + np.pi + spread])
-    across = along + np.pi / 2
     reach = 0.5 * length + 4.0
 
-    def dirs(t):
-        return np.column_stack([np.cos(t), np.sin(t)])
+    def steep(angles, r):
+        rays = np.column_stack([np.cos(angles), np.sin(angles)])
+        v = edge_sharpness(image, centre, r, rays, reach)
+        return float(np.nanmedian(v)) if np.isfinite(v).sum() >= 2 else np.nan
 
-    sa = edge_sharpness(image, centre, radius + 0.5 * length, dirs(along), reach)
-    sc = edge_sharpness(image, centre, radius, dirs(across), reach)
-    if np.isfinite(sa).sum() < 3 or np.isfinite(sc).sum() < 3:
+    front = steep(angle + spread, radius + 0.5 * length)
+    back = steep(angle + np.pi + spread, radius + 0.5 * length)
+    sides = steep(np.concatenate([angle + np.pi / 2 + spread, angle - np.pi / 2 + spread]), radius)
+    if not np.isfinite([front, back, sides]).all():
         return True  # cannot tell: keep the smear model (the blob is elongated)
-    return bool(np.nanmedian(sa) < 0.5 * np.nanmedian(sc))
+    return bool(max(front, back) < 0.6 * sides)
 
 
 def refine_blurred(image, centre, radius, length, angle, camera=None, rounds: int = 2

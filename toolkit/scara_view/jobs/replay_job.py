@@ -20,6 +20,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..evaluation.encoder_alignment import aligned_encoder
 from ..evaluation.report import ReportRow, report_rows
 from ..pipeline.export import EstimateWriter
 from ..pipeline.replay import ReplayResult, build_pipelines, replay
@@ -28,6 +29,7 @@ from ..rerun_log.frames import ReplayLogger
 from ..session.calibration_files import plane_rms_problem
 from ..session.session import Session
 from ..tune.sanity import for_session as colour_sanity
+from .encoder_offsets import EncoderOffsets, OffsetRequest, estimate, known
 from .selection import FrameRange
 
 
@@ -76,6 +78,10 @@ class ReplayJobResult:
         The geometric gate each pipeline used (`Pipeline.tol`).
     colour : list of str
         Colour sanity findings over the processed frames (`tune.sanity`).
+    offsets : EncoderOffsets or None
+        The encoder offsets applied (given, declared or estimated), each
+        pipeline's estimate (`encoder_offsets.estimate`) and the notes on an
+        ``auto`` that could not be estimated.
     """
 
     result: ReplayResult
@@ -89,6 +95,7 @@ class ReplayJobResult:
     specs: list[PipelineSpec] = field(default_factory=list)
     tol_mm: list[float] = field(default_factory=list)
     colour: list[str] = field(default_factory=list)
+    offsets: EncoderOffsets | None = None
 
     @property
     def processed(self) -> int:
@@ -152,7 +159,8 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
                    log: LogOptions = LogOptions(), export=None,
                    progress: Callable[[int], None] | None = None,
                    should_stop: Callable[[], bool] | None = None,
-                   label: str | None = None) -> ReplayJobResult:
+                   label: str | None = None,
+                   offsets: OffsetRequest | None = None) -> ReplayJobResult:
     """Stream `session` through `specs`, logging to `recording` and writing `export`.
 
     Parameters
@@ -174,6 +182,10 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
         and keeps what was done.
     label : str, optional
         The session's name in the report rows.
+    offsets : OffsetRequest, optional
+        The encoder offsets to apply (given, ``auto``, or the manifest's);
+        every pipeline's estimate is made either way. With ``auto`` the
+        recording's encoder series and errors are logged after the last frame.
 
     Returns
     -------
@@ -185,15 +197,18 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
         A set-up that cannot run (see `check_setup`, bad plugin options).
     """
     frames = frames or FrameRange(0, len(session), 1)
+    offsets = offsets or OffsetRequest()
     warnings = check_setup(session)
     pipes = build_pipelines(session, specs)
+    start = known(session, offsets)
     consumers = []
     logger = None
     if recording is not None:
         logger = ReplayLogger(recording, session.manifest, [s.key for s in specs],
                               camera=session.camera, plane=session.plane,
                               undistort_every=log.undistort_every,
-                              undistort_scale=log.undistort_scale, log_images=log.images)
+                              undistort_scale=log.undistort_scale, log_images=log.images,
+                              encoder_live=not offsets.auto)
         logger.log_static()
         consumers.append(logger.log_frame)
     writer = None
@@ -214,7 +229,17 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
     t0 = time.perf_counter()
     try:
         result = replay(session, pipes, start=frames.start, stop=frames.stop, step=frames.step,
-                        consumers=consumers, progress=progress, should_stop=should_stop)
+                        consumers=consumers, progress=progress, should_stop=should_stop,
+                        encoder_angles=session.encoder_angles(start.applied.time_offset_s,
+                                                              start.applied.offset_rad))
+        elapsed = time.perf_counter() - t0
+        found = estimate(result, offsets, start)
+        if (session.encoders is not None and result.frames
+                and not found.applied.same_offsets(start.applied)):
+            result.encoder = aligned_encoder(session.encoders.at, result.traces[0].t, found.applied)
+        if logger is not None and not logger.encoder_live:
+            logger.log_encoder_track(result.frames, result.traces[0].t if result.traces else [],
+                                     result.encoder, result.traces)
     except KeyboardInterrupt:
         if writer is not None:
             writer.close()  # stopped hard: keep the rows written so far
@@ -226,10 +251,10 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
     finally:
         if logger is not None:
             logger.close()
-    elapsed = time.perf_counter() - t0
     if writer is not None:
         writer.close()
-    return ReplayJobResult(result, report_rows(result, label=label), frames, elapsed,
-                           None if export is None else Path(export), written[0], replaced, warnings,
-                           list(specs), [p.tol for p in pipes],
-                           sanity.lines() if sanity is not None else [])
+    rows = report_rows(result, label=label, estimates=found.estimates, applied=found.applied,
+                       applied_from=(found.angle_from, found.time_from))
+    return ReplayJobResult(result, rows, frames, elapsed, None if export is None else Path(export),
+                           written[0], replaced, warnings, list(specs), [p.tol for p in pipes],
+                           sanity.lines() if sanity is not None else [], found)

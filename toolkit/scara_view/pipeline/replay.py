@@ -23,13 +23,18 @@ from .spec import PipelineSpec
 
 @dataclass
 class PipelineTrace:
-    """Per-frame results of one pipeline, as arrays (what evaluation needs)."""
+    """Per-frame results of one pipeline, as arrays (what evaluation needs).
+
+    ``status`` is both joints' (`FrameEstimate.status`), ``joint_status`` each
+    joint's ``(status_joint1, status_joint2)``.
+    """
 
     name: str
     key: str
     frames: list[int] = field(default_factory=list)
     t: list[float] = field(default_factory=list)
     status: list[str] = field(default_factory=list)
+    joint_status: list[tuple[str, str]] = field(default_factory=list)
     joints: list[tuple[float, float]] = field(default_factory=list)
     tip: list[tuple[float, float]] = field(default_factory=list)
     marker_status: dict[str, list[str]] = field(default_factory=dict)
@@ -41,6 +46,7 @@ class PipelineTrace:
         self.frames.append(est.index)
         self.t.append(est.t)
         self.status.append(est.status)
+        self.joint_status.append(est.joint_status)
         self.joints.append((est.joint1, est.joint2))
         self.tip.append((float(est.tip_world[0]), float(est.tip_world[1])))
         for name, me in est.markers.items():
@@ -55,6 +61,7 @@ class PipelineTrace:
             "frame": np.asarray(self.frames, dtype=int),
             "t": np.asarray(self.t, dtype=np.float64),
             "status": np.asarray(self.status, dtype=object),
+            "joint_status": np.asarray(self.joint_status, dtype=object).reshape(-1, 2),
             "joints": np.asarray(self.joints, dtype=np.float64).reshape(-1, 2),
             "tip": np.asarray(self.tip, dtype=np.float64).reshape(-1, 2),
         }
@@ -132,7 +139,8 @@ def build_pipelines(session: Session, specs: Sequence[PipelineSpec], **kwargs) -
 def replay(session: Session, pipelines: Sequence[Pipeline], *, start: int = 0,
            stop: int | None = None, step: int = 1,
            consumers: Sequence[Callable] = (), progress: Callable | None = None,
-           should_stop: Callable[[], bool] | None = None) -> ReplayResult:
+           should_stop: Callable[[], bool] | None = None,
+           encoder_angles: np.ndarray | None = None) -> ReplayResult:
     """Stream a session's frames through every pipeline.
 
     Parameters
@@ -149,9 +157,13 @@ def replay(session: Session, pipelines: Sequence[Pipeline], *, start: int = 0,
         Asked before each frame; when it returns True the replay ends there
         (``ReplayResult.stopped``), with every frame before it processed and
         consumed, so a recording and an export hold exactly those frames.
+    encoder_angles : (len(session), 2) ndarray, optional
+        The encoder angles of every frame of the session (radians), e.g.
+        under a known time or angle offset; default
+        ``session.encoder_angles()`` (the offsets the manifest declares).
     """
     traces = [PipelineTrace(p.spec.name, p.spec.key) for p in pipelines]
-    enc_all = session.encoder_angles()
+    enc_all = session.encoder_angles() if encoder_angles is None else encoder_angles
     encoder_rows = []
     skipped = []
     stopped = False

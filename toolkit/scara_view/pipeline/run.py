@@ -27,13 +27,13 @@ from ..detectors.base import (
 )
 from ..detectors.sizes import marker_sizes
 from ..geometry.camera import CameraModel
-from ..geometry.kinematics import forward_kinematics, joint_angles
+from ..geometry.kinematics import JOINT_ROLES, forward_kinematics, joint_angles
 from ..geometry.plane import PlaneHomography
 from ..session.frames import Frame
 from ..session.manifest import Manifest
 from ..trackers.base import LOST, MEASURED, PREDICTED, TrackerContext
 from .association import REJECTED_GEOMETRY, Constraint, best_pair, candidate_costs, candidates_world, choose
-from .estimate import NONE, FrameEstimate, MarkerEstimate
+from .estimate import NONE, FrameEstimate, MarkerEstimate, combined_status
 from .spec import PipelineSpec
 
 # Detections of the base needed before `base="fixed"` stops looking for it.
@@ -362,24 +362,46 @@ class Pipeline:
                     events.append(f"{m.name} coasting: {reason or 'no detection'}")
             if m.name in self.tracked:
                 self._last_status[m.name] = status
-        b, e, t = (markers[names[r]] for r in ("base", "elbow", "tip"))
-        statuses = {b.status, e.status, t.status}
         est = FrameEstimate(frame.index, frame.file, frame.t, self.spec.name, NONE,
                             markers=markers, events=events, error=frame.error)
         est.joints = getattr(self.tracker, "joint_estimate", None)
-        if LOST in statuses:
-            return est
         if cam is None or plane is None:
             return est
-        est.status = MEASURED if statuses == {MEASURED} and frame.ok else PREDICTED
+        by_role = {r: markers[names[r]] for r in ("base", "elbow", "tip")}
+        b, e, t = by_role["base"], by_role["elbow"], by_role["tip"]
         je = est.joints
-        if je is not None and np.isfinite(je.q).all():
-            # A joint-space tracker's angles are its estimate; its markers are their image.
-            est.joint1, est.joint2 = (float(a) for a in je.q)
+        if je is not None and np.isfinite(je.q).any():
+            # A joint-space tracker says itself which joint this frame constrained (an elbow
+            # alone updates joint 1); its angles are its estimate, its markers their image.
+            word = {MEASURED: MEASURED, PREDICTED: PREDICTED}
+            s1, s2 = (word.get(s, NONE) if np.isfinite(q) else NONE
+                      for s, q in zip(je.status, je.q, strict=True))
+            if not frame.ok:
+                s1, s2 = (PREDICTED if s == MEASURED else s for s in (s1, s2))
+            est.status_joint1, est.status_joint2 = s1, s2
+            est.status = combined_status(s1, s2)
             est.joint_cov = np.asarray(je.cov, dtype=np.float64).copy()
-            _, tip = forward_kinematics(je.q[0], je.q[1], (self.L1, self.L2))
-            est.tip_world = np.asarray(tip, dtype=np.float64)
+            if s1 != NONE:
+                est.joint1 = float(je.q[0])
+            if s2 != NONE and s1 != NONE:
+                est.joint2 = float(je.q[1])
+                _, tip = forward_kinematics(je.q[0], je.q[1], (self.L1, self.L2))
+                est.tip_world = np.asarray(tip, dtype=np.float64)
             return est
-        est.joint1, est.joint2 = (float(a) for a in joint_angles(b.world, e.world, t.world))
-        est.tip_world = t.world - b.world
+
+        def joint_status(joint):
+            # Each joint from the markers it needs: joint 1 stays while the tip is out of view.
+            st = {by_role[r].status for r in JOINT_ROLES[joint]}
+            if LOST in st:
+                return NONE
+            return MEASURED if st == {MEASURED} and frame.ok else PREDICTED
+
+        est.status_joint1, est.status_joint2 = joint_status("joint1"), joint_status("joint2")
+        est.status = combined_status(*est.joint_status)
+        j1, j2 = joint_angles(b.world, e.world, t.world)
+        if est.status_joint1 != NONE:
+            est.joint1 = float(j1)
+        if est.status_joint2 != NONE:
+            est.joint2 = float(j2)
+            est.tip_world = t.world - b.world
         return est

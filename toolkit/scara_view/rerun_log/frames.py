@@ -19,7 +19,7 @@ import rerun as rr
 from ..evaluation.errors import joint_errors_deg, tip_error_mm
 from ..evaluation.gaps import encoder_visibility, frame_cause
 from ..geometry.camera import CameraModel
-from ..geometry.kinematics import forward_kinematics
+from ..geometry.kinematics import JOINT_ROLES, JOINTS, forward_kinematics
 from ..geometry.plane import PlaneHomography
 from ..pipeline.estimate import FrameEstimate
 from ..session.frames import Frame
@@ -80,12 +80,17 @@ class ReplayLogger:
         Size of the undistorted frame relative to the raw one.
     history : int
         Frames of track history drawn as line strips.
+    encoder_live : bool
+        Log the encoder series, overlays and errors with each frame; False:
+        the caller logs them after the replay (`log_encoder_track`), once the
+        encoder offsets are estimated. (The gap events then judge "outside
+        view" by the encoders as read during the replay.)
     """
 
     def __init__(self, rec: rr.RecordingStream, manifest: Manifest, pipeline_keys: Sequence[str],
                  *, camera: CameraModel | None = None, plane: PlaneHomography | None = None,
                  image_size=None, undistort_every: int = 1, undistort_scale: float = 0.5,
-                 history: int = 30, log_images: bool = True):
+                 history: int = 30, log_images: bool = True, encoder_live: bool = True):
         self.rec = rec
         self.manifest = manifest
         self.keys = list(pipeline_keys)
@@ -95,6 +100,7 @@ class ReplayLogger:
         self.undistort_every = undistort_every if camera is not None else 0
         self.undistort_scale = undistort_scale
         self.log_images = log_images
+        self.encoder_live = encoder_live
         self.history = {(k, m.name): deque(maxlen=history) for k in self.keys
                         for m in manifest.markers}
         self._pool: ThreadPoolExecutor | None = None
@@ -179,13 +185,14 @@ class ReplayLogger:
             if self.undistort_every and frame.index % self.undistort_every == 0:
                 self._undistort_async(frame)
                 self._log_undistorted_markers(estimates)
-        self._log_encoder(enc)
+        if self.encoder_live:
+            self._log_encoder(enc)
         in_view = None
         if self.camera is not None and self.plane is not None and np.isfinite(enc).all():
             in_view = encoder_visibility(enc[None], self.manifest.link_lengths_mm, self.camera,
                                          self.plane)[0]
         for key, est in zip(self.keys, estimates, strict=True):
-            self._log_pipeline(key, est, enc)
+            self._log_pipeline(key, est, enc if self.encoder_live else None)
             for text in est.events:
                 level = "WARN" if ("lost" in text or "skipped" in text) else "INFO"
                 rec.log(paths.events(key), rr.TextLog(f"frame {frame.index}: {text}", level=level))
@@ -251,16 +258,28 @@ class ReplayLogger:
         self.close()
 
     def _log_gap(self, key: str, est: FrameEstimate, in_view) -> None:
-        """One line per frame without a measurement: its cause and each missing marker's reason."""
-        cause = frame_cause(est.status, {n: m.status for n, m in est.markers.items()},
-                            {n: m.reason for n, m in est.markers.items()}, in_view=in_view)
+        """One line per frame where a joint is not measured: each such joint's cause, and each
+        missing marker's reason (``frame 11: joint 2 none (outside view); tip lost: ...``)."""
+        by_role = {m.role: m.name for m in self.manifest.markers}
+        roles = [m.role for m in self.manifest.markers]
+        parts = []
+        for k, (j, st) in enumerate(zip(JOINTS, est.joint_status, strict=True)):
+            if st == "measured":
+                continue
+            need = [by_role[r] for r in JOINT_ROLES[j]]
+            view = None if in_view is None else np.asarray(in_view)[[roles.index(r)
+                                                                     for r in JOINT_ROLES[j]]]
+            cause = frame_cause(st, {n: est.markers[n].status for n in need if n in est.markers},
+                                {n: est.markers[n].reason for n in need if n in est.markers},
+                                in_view=view)
+            parts.append(f"joint {k + 1} {st} ({cause})")
         missing = [f"{n} {m.status}: {m.reason or '-'}" for n, m in est.markers.items()
                    if m.status != "measured"]
         if in_view is not None and not np.all(in_view):
             names = [m.name for m, v in zip(self.manifest.markers, in_view, strict=True) if not v]
             missing.append(f"encoders put {', '.join(names)} outside the view")
         self.rec.log(paths.gap_events(key),
-                     rr.TextLog(f"frame {est.index}: {est.status} ({cause}); " + "; ".join(missing),
+                     rr.TextLog(f"frame {est.index}: {', '.join(parts)}; " + "; ".join(missing),
                                 level="WARN"))
 
     def _log_encoder(self, enc: np.ndarray) -> None:
@@ -362,19 +381,20 @@ class ReplayLogger:
             self._particles_shown.discard((key, name))
 
     def _log_world(self, key: str, est: FrameEstimate) -> None:
+        """The estimated arm: link 1 wherever joint 1 has a value, link 2 where joint 2 has."""
         rec = self.rec
         i = self.keys.index(key)
         col = PIPELINE_COLOURS[i % len(PIPELINE_COLOURS)]
         order = [m.name for m in self.manifest.markers]
         base = est.markers[order[0]].world if order[0] in est.markers else np.full(2, np.nan)
-        pts = [est.markers[n].world - base for n in order if n in est.markers]
-        pts = [p for p in pts if np.all(np.isfinite(p))]
-        if est.status != "none" and len(pts) == 3:
-            arm = np.concatenate([np.array(pts), np.zeros((3, 1))], axis=1)
+        n = 3 if est.status_joint2 != "none" else (2 if est.status_joint1 != "none" else 0)
+        pts = [est.markers[name].world - base for name in order[:n] if name in est.markers]
+        if n and len(pts) == n and np.all(np.isfinite(pts)):
+            arm = np.concatenate([np.array(pts), np.zeros((n, 1))], axis=1)
             rec.log(paths.world(key, "arm"), rr.LineStrips3D([arm], colors=[col], radii=[2.5],
                                                              labels=[key], show_labels=False))
             rec.log(paths.world(key, "markers"),
-                    rr.Points3D(arm, colors=[MARKER_COLOUR[m.role] for m in self.manifest.markers],
+                    rr.Points3D(arm, colors=[MARKER_COLOUR[m.role] for m in self.manifest.markers[:n]],
                                 radii=[12.5]))
         else:
             rec.log(paths.world(key, "arm"), rr.Clear(recursive=False))
@@ -395,31 +415,29 @@ class ReplayLogger:
             self._band_styled.add(key)
         sd = (np.sqrt(np.clip(np.diag(np.asarray(cov, dtype=np.float64)), 0, None))
               if cov is not None else np.full(2, np.nan))
-        for j, v, s in zip(paths.JOINT_NAMES, est_j, sd, strict=True):
-            ok = est.status != "none" and np.isfinite(v) and np.isfinite(s)
+        for j, v, s, st in zip(paths.JOINT_NAMES, est_j, sd, est.joint_status, strict=True):
+            ok = st != "none" and np.isfinite(v) and np.isfinite(s)
             for side, sign in (("hi", 1.0), ("lo", -1.0)):
                 value = np.degrees(v + sign * 2.0 * s) if ok else float("nan")
                 self.rec.log(paths.band(j, key, side), rr.Scalars([value]))
 
-    def _log_series(self, key: str, est: FrameEstimate, enc: np.ndarray) -> None:
-        """Joint angles and errors on measured frames, exactly the frames `evaluation.summary`
-        scores, so plots and tables agree; NaN elsewhere, so a line does not bridge a gap."""
+    def _log_series(self, key: str, est: FrameEstimate, enc: np.ndarray | None) -> None:
+        """Each joint's angle on the frames where that joint is measured, its error there (the
+        frames `evaluation.summary` scores, so plots and tables agree), NaN elsewhere so that a
+        line does not bridge a gap; joint 1 goes on while the tip is out of view. Without `enc`
+        (the encoders are logged after the replay) only the angles."""
         rec = self.rec
         nan = [float("nan")]
         est_j = np.array([est.joint1, est.joint2])
-        measured = est.status == "measured"
-        errs = joint_errors_deg(est_j, enc) if measured else np.full(2, np.nan)
-        for j, v, e in zip(paths.JOINT_NAMES, est_j, errs, strict=True):
-            rec.log(paths.joint(j, key), rr.Scalars([np.degrees(v)] if measured else nan))
-            rec.log(paths.error(j, key), rr.Scalars([e]))
-            if not measured and np.isfinite(v):
+        measured = [s == "measured" for s in est.joint_status]
+        for j, v, meas in zip(paths.JOINT_NAMES, est_j, measured, strict=True):
+            rec.log(paths.joint(j, key), rr.Scalars([np.degrees(v)] if meas else nan))
+            if not meas and np.isfinite(v):
                 # A tracker's guess while a marker is out of view must not read as a measurement.
                 rec.log(paths.joint(j, f"{key}/predicted"), rr.Scalars([np.degrees(v)]))
         self._log_bands(key, est, est_j)
-        tip_err = float("nan")
-        if measured and np.isfinite(enc).all() and np.all(np.isfinite(est.tip_world)):
-            tip_err = float(tip_error_mm(est.tip_world, enc, self.manifest.link_lengths_mm))
-        rec.log(paths.error("tip_mm", key), rr.Scalars([tip_err]))
+        if enc is not None:
+            self._log_errors(key, est_j, est.joint_status, est.tip_world, enc)
         p = self.keys.index(key)
         for i, m in enumerate(self.manifest.markers):
             me = est.markers.get(m.name)
@@ -427,3 +445,38 @@ class ReplayLogger:
                 # Offsets keep markers and pipelines from hiding each other on the 2/1/0 levels.
                 value = paths.STATUS_VALUE[me.status] + paths.status_offset(i, p)
                 rec.log(paths.status(key, m.name), rr.Scalars([value]))
+
+    def _log_errors(self, key: str, joints, joint_status, tip, enc) -> None:
+        measured = np.array([s == "measured" for s in joint_status])
+        errs = np.where(measured, joint_errors_deg(np.asarray(joints, dtype=np.float64), enc), np.nan)
+        for j, e in zip(paths.JOINT_NAMES, errs, strict=True):
+            self.rec.log(paths.error(j, key), rr.Scalars([e]))
+        tip_err = float("nan")
+        if measured[1] and np.isfinite(enc).all() and np.all(np.isfinite(tip)):
+            tip_err = float(tip_error_mm(tip, enc, self.manifest.link_lengths_mm))
+        self.rec.log(paths.error("tip_mm", key), rr.Scalars([tip_err]))
+
+    def log_encoder_track(self, frames, times, encoder, traces) -> None:
+        """Log the encoder series, overlays and every pipeline's errors after the replay.
+
+        For a logger made with ``encoder_live=False``: when the encoder offsets
+        are estimated from the replay itself (``--encoder-offset auto``), the
+        encoder angles of a frame are known only once every frame was seen.
+
+        Parameters
+        ----------
+        frames, times : (N,) sequences
+            Session indices and times of the replayed frames.
+        encoder : (N, 2) array_like
+            Their encoder angles (radians, offsets applied).
+        traces : sequence of PipelineTrace
+            In the order of `pipeline_keys`.
+        """
+        enc = np.asarray(encoder, dtype=np.float64).reshape(-1, 2)
+        arrays = [tr.arrays() for tr in traces]
+        for i, (index, t) in enumerate(zip(frames, times, strict=True)):
+            self.rec.set_time("frame", sequence=int(index))
+            self.rec.set_time("time", duration=float(t))
+            self._log_encoder(enc[i])
+            for key, a in zip(self.keys, arrays, strict=True):
+                self._log_errors(key, a["joints"][i], a["joint_status"][i], a["tip"][i], enc[i])

@@ -6,7 +6,9 @@ Layout written by `write_session`::
       session.toml              manifest (HSV ranges that contain the rendered paint)
       frames/frame_0000.jpg     raw frames (or .png)
       frames.csv                file,t
-      encoders.csv              t,joint1_counts,joint2_counts (2000 counts/rev, 20 Hz)
+      encoders.csv              t,joint1_counts,joint2_counts (2000 counts/rev, 20 Hz by
+                                default; optionally offset in angle and in time, see
+                                `trajectories.encoder_samples`)
       annotations.csv           file,marker,u,v: clicks with human noise, visible markers only
       calibration/intrinsics/   ChArUco photos through the same lens
       calibration/plane.png     the plane target lying in (or below) the marker plane
@@ -202,6 +204,53 @@ def write_calibration_photos(out, scene: Scene, rng: np.random.Generator, n_phot
     return {"poses": written, "plane_extra": extra, "plane_pose": (Rb, tb)}
 
 
+def _write_encoders(path: Path, motion: Motion, offset_deg, time_shift_s: float, hz: float,
+                    jitter_s: float, rng: np.random.Generator) -> None:
+    te, counts = encoder_samples(motion, COUNTS_PER_REV, hz, offset_rad=np.radians(offset_deg),
+                                 time_shift_s=time_shift_s, jitter_s=jitter_s, rng=rng)
+    default_clock = jitter_s == 0 and time_shift_s == 0 and hz == ENCODER_HZ
+    tfmt = ".3f" if default_clock else ".5f"
+    _write_csv(path, ["t", "joint1_counts", "joint2_counts"],
+               [[format(a, tfmt), int(c[0]), int(c[1])] for a, c in zip(te, counts, strict=True)])
+
+
+def rewrite_encoders(session, *, offset_deg=(0.0, 0.0), time_shift_s: float = 0.0,
+                     hz: float = ENCODER_HZ, jitter_s: float = 0.0, seed: int = 0) -> Path:
+    """Write a simulated session's ``encoders.csv`` again, with other offsets, rate or jitter.
+
+    The frames do not depend on the encoders, so one rendered session can be
+    read against encoders with several known offsets. The motion is the one
+    the frames were rendered from: the shape-preserving cubic through the true
+    poses at the frame times of ``truth/frames.csv`` (`trajectories.Motion`).
+
+    Parameters
+    ----------
+    session : path
+        A folder written by `write_session`.
+    offset_deg, time_shift_s, hz, jitter_s
+        As `write_session`'s ``encoder_*`` parameters.
+    seed : int
+        Seed of the jitter.
+
+    Returns
+    -------
+    Path
+        The ``encoders.csv`` written.
+    """
+    session = Path(session)
+    truth = session / "truth" / "frames.csv"
+    if not truth.is_file():
+        raise FileNotFoundError(f"{truth}: not a simulated session (no truth/frames.csv)")
+    with open(truth, newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    times = np.array([float(r["t"]) for r in rows])
+    poses = np.array([[float(r["joint1"]), float(r["joint2"])] for r in rows])
+    path = session / "encoders.csv"
+    _write_encoders(path, Motion(times, poses), np.asarray(offset_deg, dtype=np.float64),
+                    float(time_shift_s), float(hz), float(jitter_s), np.random.default_rng([seed, 7]))
+    return path
+
+
 def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 1440),
                   seed: int = 0, lens: str = "fisheye", fps: float = 0.5,
                   distractors: bool = False, plane_offset_mm: float = 0.0,
@@ -211,14 +260,16 @@ def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 14
                   progress: Callable[[str], None] | None = None,
                   photo_format: str = "png", fov_deg: float | None = None,
                   exposure_ms: float = 50.0, max_jump_deg: float = WANDER_MAX_JUMP_DEG,
-                  joint_range_deg=WANDER_RANGE_DEG) -> Path:
+                  joint_range_deg=WANDER_RANGE_DEG, encoder_offset_deg=(0.0, 0.0),
+                  encoder_time_shift_s: float = 0.0, encoder_hz: float = ENCODER_HZ,
+                  encoder_jitter_s: float = 0.0) -> Path:
     """Render a session of the rig and write it as a session folder.
 
     Parameters
     ----------
     out : str or Path
         Session folder; must be empty or absent unless `force`.
-    experiment : {'i', 'ii', 'iii', 'wander'}
+    experiment : {'i', 'ii', 'iii', 'wander', 'still'}
         Trajectory (see `trajectories.experiment_poses`).
     n_frames : int
     size : (int, int)
@@ -255,6 +306,17 @@ def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 14
     max_jump_deg, joint_range_deg
         ``wander`` only: the largest step between frames and the joint
         limits (`trajectories.experiment_poses`).
+    encoder_offset_deg : (float, float)
+        Constant angle offsets of the encoders (encoder minus true angle),
+        as a real rig's encoder zero differs from the vision zero.
+    encoder_time_shift_s : float
+        Shift of the encoders' clock against the frames' (encoder time minus
+        frame time of the same instant), as a real rig's latency makes it.
+    encoder_hz : float
+        Encoder sample rate.
+    encoder_jitter_s : float
+        Uniform jitter of the encoder sample times (at most 0.45 of a sample
+        interval).
 
     Returns
     -------
@@ -273,6 +335,15 @@ def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 14
         raise ValueError(f"format {image_format!r} is not one of {', '.join(FORMATS)}")
     if not np.isfinite(plane_offset_mm) or plane_offset_mm < 0:
         raise ValueError(f"plane offset must be >= 0 mm, got {plane_offset_mm}")
+    enc_offset = np.asarray(encoder_offset_deg, dtype=np.float64).reshape(-1)
+    if enc_offset.shape != (2,) or not np.isfinite(enc_offset).all():
+        raise ValueError(f"encoder offset must be two numbers (degrees), got {encoder_offset_deg!r}")
+    if not np.isfinite(encoder_time_shift_s):
+        raise ValueError(f"encoder time shift must be a number, got {encoder_time_shift_s!r}")
+    if not (np.isfinite(encoder_hz) and encoder_hz > 0):
+        raise ValueError(f"encoder rate must be positive, got {encoder_hz!r}")
+    if not (np.isfinite(encoder_jitter_s) and encoder_jitter_s >= 0):
+        raise ValueError(f"encoder jitter must be >= 0 s, got {encoder_jitter_s!r}")
     out = Path(out)
     rig = rig or Rig()
     if plane_offset_mm >= -rig.table_z_mm:
@@ -331,9 +402,8 @@ def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 14
 
     _write_csv(out / "frames.csv", ["file", "t"], frame_rows)
     _write_csv(out / "annotations.csv", ["file", "marker", "u", "v"], ann_rows)
-    te, counts = encoder_samples(motion, COUNTS_PER_REV, ENCODER_HZ)
-    _write_csv(out / "encoders.csv", ["t", "joint1_counts", "joint2_counts"],
-               [[f"{a:.3f}", int(c[0]), int(c[1])] for a, c in zip(te, counts, strict=True)])
+    _write_encoders(out / "encoders.csv", motion, enc_offset, float(encoder_time_shift_s),
+                    float(encoder_hz), float(encoder_jitter_s), np.random.default_rng([seed, 7]))
 
     calib = write_calibration_photos(out, scene, np.random.default_rng([seed, 6]),
                                      n_intrinsics, plane, progress=say, photo_format=photo_format)
@@ -372,6 +442,13 @@ def write_session(out, experiment: str = "i", n_frames: int = 60, size=(1920, 14
     desc = (f"simulated experiment {experiment}: {n_frames} frames {camera.width}x{camera.height}, "
             f"{lens_text}, seed {seed}" + (", distractors" if distractors else "")
             + (f", {exposure_ms:g} ms exposure" if exposure_ms != 50.0 else ""))
+    if enc_offset.any():
+        desc += f", encoder offset {enc_offset[0]:+g}/{enc_offset[1]:+g} deg"
+    if encoder_time_shift_s:
+        desc += f", encoder clock {encoder_time_shift_s:+g} s"
+    if encoder_hz != ENCODER_HZ or encoder_jitter_s:
+        desc += f", encoders at {encoder_hz:g} Hz" + (
+            f" +-{encoder_jitter_s:g} s" if encoder_jitter_s else "")
     text = manifest_text(name or f"sim-{experiment}", desc, lens, fps, rig, INTRINSICS_TARGET,
                          plane, calib["plane_extra"])
     (out / "session.toml").write_text(text, encoding="utf-8")
