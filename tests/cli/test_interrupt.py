@@ -42,7 +42,7 @@ def test_an_interrupted_replay_keeps_every_processed_frame(long_session, tmp_pat
     proc = subprocess.Popen([str(exe), "replay", str(long_session), "--export", str(export),
                              "--save", str(rrd), "--undistort-every", "0"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    partial = tmp_path / ".e.csv.partial"  # opened once the signal handlers are in place
+    partial = tmp_path / "e.csv.partial"  # opened once the signal handlers are in place
     deadline = time.monotonic() + 60
     while not partial.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.02)

@@ -49,6 +49,11 @@ class CalibrationRun:
     done, skipped, warnings : list of str
         One line each, for the report.
     written : list of Path
+    stopped : str
+        Empty, or where `should_stop` ended the run (``"after photo 3 of 12
+        (p03.png)"``); nothing half-done is written.
+    not_written : list of str
+        The files the run would have written but did not, because it stopped.
     """
 
     session: Session
@@ -63,6 +68,8 @@ class CalibrationRun:
     skipped: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     written: list[Path] = field(default_factory=list)
+    stopped: str = ""
+    not_written: list[str] = field(default_factory=list)
 
 
 def _read_gray(path: Path) -> np.ndarray | None:
@@ -72,8 +79,11 @@ def _read_gray(path: Path) -> np.ndarray | None:
     return cv2.imdecode(data, cv2.IMREAD_GRAYSCALE)
 
 
-def detect_photos(paths, spec: TargetSpec, progress=None):
+def detect_photos(paths, spec: TargetSpec, progress=None, should_stop=None):
     """Detect the target in every photo.
+
+    `should_stop`, when given, is asked before each photo; when it says True
+    the photos before it are returned and ``stopped`` tells after which.
 
     Returns
     -------
@@ -84,6 +94,8 @@ def detect_photos(paths, spec: TargetSpec, progress=None):
     detections : dict
         File name -> `TargetDetection`.
     image_size : (int, int)
+    stopped : str
+        Empty, or ``"after photo K of N (name)"`` when `should_stop` ended the loop.
 
     Raises
     ------
@@ -95,7 +107,11 @@ def detect_photos(paths, spec: TargetSpec, progress=None):
         raise SessionError("calibration/intrinsics", "no photos (.png/.jpg) to calibrate from")
     views, rejected, detections = [], [], {}
     size = first = None
-    for p in paths:
+    for k, p in enumerate(paths):
+        if should_stop is not None and should_stop():
+            last = f"after photo {k} of {len(paths)} ({paths[k - 1].name})" if k else \
+                f"before the first of {len(paths)} photos"
+            return views, rejected, detections, size, last
         gray = _read_gray(p)
         if gray is None:
             rejected.append((p.name, UNREADABLE))
@@ -116,7 +132,7 @@ def detect_photos(paths, spec: TargetSpec, progress=None):
             progress(f"{p.name}: {len(det)} corners" if det.ok else f"{p.name}: {det.reason}")
     if size is None:
         raise SessionError(paths[0].parent, "none of the calibration photos can be decoded")
-    return views, rejected, detections, size
+    return views, rejected, detections, size, ""
 
 
 def _existing(session: Session, names) -> list[Path]:
@@ -124,7 +140,7 @@ def _existing(session: Session, names) -> list[Path]:
 
 
 def calibrate_session(session, *, force: bool = False, keep_outliers: bool = False,
-                      write: bool = True, progress=None) -> CalibrationRun:
+                      write: bool = True, progress=None, should_stop=None) -> CalibrationRun:
     """Calibrate a session's camera and marker plane from its photos.
 
     Parameters
@@ -138,6 +154,10 @@ def calibrate_session(session, *, force: bool = False, keep_outliers: bool = Fal
         Write the files (False: compute and report only).
     progress : callable, optional
         Called with one line per photo.
+    should_stop : callable, optional
+        Asked before each photo and before each file is written (e.g. a
+        `jobs.StopFlag`); True ends the run there with ``run.stopped`` set:
+        files already written stay, nothing half-done is written.
 
     Returns
     -------
@@ -177,10 +197,23 @@ def calibrate_session(session, *, force: bool = False, keep_outliers: bool = Fal
         raise SessionError(clash[0].parent, f"{names} already {verb}; use --force to replace "
                            "(the old files are kept otherwise)")
 
+    def stop(where: str) -> CalibrationRun:
+        run.stopped = where
+        run.not_written = [t for t in targets
+                           if write and session.calibration_dir / t not in run.written]
+        session.reload()
+        return run
+
+    def asked_to_stop() -> bool:
+        return should_stop is not None and should_stop()
+
     # 1. intrinsics
     if do_intr:
         spec = m.intrinsics_target
-        views, rejected, run.detections, size = detect_photos(run.photos, spec, progress)
+        views, rejected, run.detections, size, stopped = detect_photos(
+            run.photos, spec, progress, should_stop)
+        if stopped:
+            return stop(f"{stopped}, before the intrinsics fit")
         if not views:
             cause = likely_cause(list(run.detections.values()), spec)
             raise SessionError(session.calibration_dir / "intrinsics",
@@ -211,6 +244,8 @@ def calibrate_session(session, *, force: bool = False, keep_outliers: bool = Fal
         if fsize is not None and tuple(fsize) != tuple(size):
             run.warnings.append(f"the frames are {fsize[0]}x{fsize[1]} but the calibration "
                                 f"photos {size[0]}x{size[1]}: the camera does not fit the frames")
+        if asked_to_stop():
+            return stop("after the intrinsics fit, before camera.yaml was written")
         if write:
             path = session.calibration_dir / "camera.yaml"
             write_camera(path, res.camera, {"views_used": len(res.used_views),
@@ -226,6 +261,8 @@ def calibrate_session(session, *, force: bool = False, keep_outliers: bool = Fal
         run.skipped.append("intrinsics: no photos and no [calibration.intrinsics]")
 
     # 2. plane
+    if do_plane and asked_to_stop():
+        return stop("before the plane photo")
     if do_plane:
         camera = run.camera or session.camera
         run.camera = camera
@@ -263,6 +300,8 @@ def calibrate_session(session, *, force: bool = False, keep_outliers: bool = Fal
                                  "shear makes the pose-based offset inexact")
         run.plane = pres
         run.warnings += pres.warnings
+        if asked_to_stop():
+            return stop("after the plane fit, before plane.yaml was written")
         if write:
             path = session.calibration_dir / "plane.yaml"
             write_plane(path, pres.plane, {"marker_plane_offset_mm": float(pres.offset_mm),

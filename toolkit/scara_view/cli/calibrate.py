@@ -33,19 +33,36 @@ def calibrate(session, force, keep_outliers, no_log, quiet, output):
     undistorted views, the plane grid) goes to ./<session folder>-calibrate.rrd
     in the current folder unless --save/--spawn/--connect/--serve say otherwise.
 
+    Ctrl-C (or SIGTERM) stops before the next photo or file: what was
+    written stays, nothing half-done is written, and the last line says
+    which files were and were not written (exit status 130; 143 for SIGTERM).
+
     \b
     Examples:
       scara-view calibrate sessions/demo
       scara-view calibrate sessions/demo --force --spawn
     """
 
+    import sys
+
     from ..calibration.run import calibrate_session, format_report
+    from ..jobs import stop_on_signals
     from ..session import Session
 
     sess = Session(session)
     progress = None if quiet else (lambda msg: click.echo(f"  {msg}"))
-    run = calibrate_session(sess, force=force, keep_outliers=keep_outliers, progress=progress)
+    with stop_on_signals() as stop:
+        run = calibrate_session(sess, force=force, keep_outliers=keep_outliers,
+                                progress=progress, should_stop=stop)
     click.echo(format_report(run))
+    if run.stopped:
+        wrote = ", ".join(str(p) for p in run.written) or "nothing"
+        kept = (f"; not written: {', '.join('calibration/' + n for n in run.not_written)}"
+                if run.not_written else "")
+        click.secho(f"interrupted by {stop.signal_name}: stopped {run.stopped}; wrote {wrote}"
+                    f"{kept} (existing files were left as they were); no recording written",
+                    fg="yellow", err=True)
+        sys.exit(stop.exit_status)
     if no_log:
         return
     from ..calibration.log import blueprint, log_calibration

@@ -22,7 +22,7 @@ DEFAULT = ("paper-kf", "paper-pf")
 @output_options
 @friendly_errors
 def compare(session, pipelines, presets, frames, export, undistort_every, undistort_scale,
-            no_images, output):
+            no_images, split_every, output):
     """Run several pipelines over the same frames of SESSION in one pass, side by side.
 
     The recording has one camera view per pipeline with its own detections,
@@ -43,4 +43,4 @@ def compare(session, pipelines, presets, frames, export, undistort_every, undist
     specs = resolve_specs(pipelines, presets, default=DEFAULT)
     run_and_log(s, specs, command="compare", output=output, frames=frames, export=export,
                 undistort_every=undistort_every, undistort_scale=undistort_scale,
-                log_images=not no_images, blueprint=compare_blueprint)
+                log_images=not no_images, blueprint=compare_blueprint, split_every=split_every)

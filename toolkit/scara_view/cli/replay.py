@@ -11,7 +11,7 @@ from ..jobs import LogOptions, parse_frame_range, resolve_specs, run_replay_job,
 from ..jobs.summary import WARN, summary_lines
 from ..pipeline.spec import PRESETS
 from ..rerun_log.blueprints import blueprint_for
-from ..rerun_log.sinks import default_rrd, open_recording, output_options
+from ..rerun_log.sinks import default_rrd, open_recording_files, output_options
 from ..session.session import Session
 from .main import friendly_errors
 
@@ -48,6 +48,11 @@ def frame_options(undistort_every: int):
                          help="Size of the logged undistorted frame relative to the raw frame."),
             click.option("--no-images", is_flag=True,
                          help="Do not log camera images (small recordings)."),
+            click.option("--split-every", default=0, metavar="N", type=click.IntRange(min=0),
+                         help="Write the recording in parts of N frames each "
+                              "(NAME.part001.rrd, NAME.part002.rrd, ...), each with the layout; "
+                              "open them together with `rerun NAME.part*.rrd`. For very long "
+                              "sessions: memory stays that of one part. 0: one file."),
         ]):
             fn = opt(fn)
         return fn
@@ -65,7 +70,7 @@ def echo_lines(lines) -> None:
 
 
 def run_and_log(session: Session, specs, *, command: str, output, frames, export,
-                undistort_every, undistort_scale, log_images, blueprint):
+                undistort_every, undistort_scale, log_images, blueprint, split_every=0):
     """Shared body of replay and compare: open the recording, run the job, print the summary.
 
     Ctrl-C or SIGTERM stops at the next frame boundary: the recording and the
@@ -77,10 +82,11 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
         click.secho(rng.note, fg="yellow", err=True)
     keys = [s.key for s in specs]
     log = LogOptions(images=log_images, undistort_every=undistort_every,
-                     undistort_scale=undistort_scale)
-    with open_recording(output, recording_name=f"{session.name} ({command})",
-                        default_path=default_rrd(session.root, command),
-                        blueprint=blueprint(keys, session.image_size)) as rec:
+                     undistort_scale=undistort_scale, split_every=split_every)
+    with open_recording_files(output, recording_name=f"{session.name} ({command})",
+                              default_path=default_rrd(session.root, command),
+                              blueprint=blueprint(keys, session.image_size),
+                              split=split_every > 0) as rec:
         with stop_on_signals() as stop, click.progressbar(
                 length=len(rng), label=f"{command} {session.root.name}", file=sys.stderr,
                 show_pos=True) as bar:
@@ -106,7 +112,7 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
 @output_options
 @friendly_errors
 def replay_cmd(session, pipelines, presets, frames, export, undistort_every, undistort_scale,
-               no_images, output):
+               no_images, split_every, output):
     """Replay SESSION through marker detectors and trackers, and log every step to Rerun.
 
     For each frame: detect the markers, track them, map them to the marker plane
@@ -118,7 +124,10 @@ def replay_cmd(session, pipelines, presets, frames, export, undistort_every, und
     otherwise.
 
     Ctrl-C stops at the next frame: the recording and the export keep every
-    frame done so far (exit status 130; 143 for SIGTERM).
+    frame done so far (exit status 130; 143 for SIGTERM). Both are written as
+    NAME.partial and renamed when complete; a replay killed outright
+    (kill -9, a power cut) leaves NAME.partial, readable up to its last
+    flush (every 2 s).
 
     \b
     Examples:
@@ -130,7 +139,7 @@ def replay_cmd(session, pipelines, presets, frames, export, undistort_every, und
     specs = resolve_specs(pipelines, presets)
     run_and_log(s, specs, command="replay", output=output, frames=frames, export=export,
                 undistort_every=undistort_every, undistort_scale=undistort_scale,
-                log_images=not no_images, blueprint=blueprint_for)
+                log_images=not no_images, blueprint=blueprint_for, split_every=split_every)
 
 
 replay = replay_cmd

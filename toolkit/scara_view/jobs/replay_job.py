@@ -25,6 +25,7 @@ from ..pipeline.export import EstimateWriter
 from ..pipeline.replay import ReplayResult, build_pipelines, replay
 from ..pipeline.spec import PipelineSpec
 from ..rerun_log.frames import ReplayLogger
+from ..rerun_log.sinks import FLUSH_EVERY_S, Recording
 from ..session.session import Session
 from .selection import FrameRange
 
@@ -41,11 +42,15 @@ class LogOptions:
         Log the undistorted frame every N-th frame (0: never).
     undistort_scale : float
         Its size relative to the raw frame.
+    split_every : int
+        Start a new part of the recording every N frames (0: one recording);
+        needs a split `rerun_log.sinks.Recording`.
     """
 
     images: bool = True
     undistort_every: int = 1
     undistort_scale: float = 0.5
+    split_every: int = 0
 
 
 @dataclass
@@ -147,9 +152,11 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
     specs : sequence of PipelineSpec
     frames : FrameRange, optional
         Default: every frame.
-    recording : rerun.RecordingStream, optional
+    recording : rerun_log.sinks.Recording or rerun.RecordingStream, optional
         Where to log (its sinks opened by the caller, e.g. with
-        `rerun_log.sinks.open_recording`); None logs nothing.
+        `rerun_log.sinks.open_recording_files`); None logs nothing. A
+        `Recording` is flushed to its file every few seconds (what a SIGKILL
+        can lose) and split into parts when ``log.split_every`` says so.
     log : LogOptions
     export : path, optional
         Write the estimates CSV here (the contract's export columns).
@@ -173,15 +180,29 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
     frames = frames or FrameRange(0, len(session), 1)
     warnings = check_calibration(session)
     pipes = build_pipelines(session, specs)
+    out = recording if isinstance(recording, Recording) else None
+    stream = out.stream if out is not None else recording
+    if log.split_every and (out is None or not out.split):
+        raise ValueError("split_every needs a recording opened with split=True")
     consumers = []
     logger = None
-    if recording is not None:
-        logger = ReplayLogger(recording, session.manifest, [s.key for s in specs],
+    if stream is not None:
+        logger = ReplayLogger(stream, session.manifest, [s.key for s in specs],
                               camera=session.camera, plane=session.plane,
                               undistort_every=log.undistort_every,
                               undistort_scale=log.undistort_scale, log_images=log.images)
         logger.log_static()
-        consumers.append(logger.log_frame)
+        logged = [0]
+
+        def log_frame(frame, estimates, enc):
+            if log.split_every and logged[0] and logged[0] % log.split_every == 0:
+                logger.close()  # the last undistorted frame goes to the part it belongs to
+                out.next_part()
+                logger.log_static()
+            logger.log_frame(frame, estimates, enc)
+            logged[0] += 1
+
+        consumers.append(log_frame)
     writer = None
     written = [0]
     replaced = export is not None and Path(export).exists()
@@ -194,6 +215,19 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
             written[0] += len(estimates)
 
         consumers.append(write)
+    if out is not None or writer is not None:
+        last = [time.monotonic()]
+
+        def checkpoint(frame, estimates, enc):
+            # What a SIGKILL can lose: the last few seconds, never what was flushed.
+            if time.monotonic() - last[0] >= FLUSH_EVERY_S:
+                if writer is not None:
+                    writer.flush()
+                if out is not None:
+                    out.checkpoint(force=True)
+                last[0] = time.monotonic()
+
+        consumers.append(checkpoint)
     t0 = time.perf_counter()
     try:
         result = replay(session, pipes, start=frames.start, stop=frames.stop, step=frames.step,

@@ -52,13 +52,17 @@ class EstimateWriter:
         self.path = Path(path)
         self.marker_names = list(marker_names)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._tmp = self.path.with_name(f".{self.path.name}.partial")
+        self._tmp = self.path.with_name(f"{self.path.name}.partial")  # visible: findable after a kill
         self._fh = open(self._tmp, "w", newline="", encoding="utf-8")
         self._w = csv.writer(self._fh)
         self._w.writerow(export_columns(self.marker_names))
 
     def write(self, est: FrameEstimate) -> None:
         self._w.writerow(estimate_row(est, self.marker_names))
+
+    def flush(self) -> None:
+        """Hand the rows written so far to the OS (they survive the process being killed)."""
+        self._fh.flush()
 
     def close(self) -> None:
         self._fh.close()

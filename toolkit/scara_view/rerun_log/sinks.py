@@ -127,10 +127,124 @@ def default_rrd(session_root, command: str) -> Path:
     return Path.cwd() / f"{name}-{command}.rrd"
 
 
+def partial_path(path: Path) -> Path:
+    """Where a file is written until it is complete: ``NAME.partial`` beside ``NAME``.
+
+    A process killed outright (SIGKILL, a power cut) leaves this file, readable
+    up to its last flush, and never a half-written file under the final name.
+    """
+    path = Path(path)
+    return path.with_name(path.name + ".partial")
+
+
+def part_path(path: Path, k: int) -> Path:
+    """Part `k` (from 1) of a split recording: ``demo-replay.rrd`` -> ``demo-replay.part001.rrd``."""
+    path = Path(path)
+    return path.with_name(f"{path.stem}.part{k:03d}{path.suffix or '.rrd'}")
+
+
+#: Seconds between flushes of a recording to its file: what a SIGKILL can lose at most.
+FLUSH_EVERY_S = 2.0
+
+
+class Recording:
+    """An open recording: its stream, and the file(s) it goes to.
+
+    The file is written as `partial_path` and renamed to its name once it is
+    complete (footer written). `checkpoint` flushes it every `FLUSH_EVERY_S`
+    seconds; `next_part` closes the current file and goes on in the next part
+    (``--split-every``), with the blueprint and recording name in each.
+
+    Attributes
+    ----------
+    stream : rerun.RecordingStream
+    path : Path or None
+        The file asked for (None: viewers only).
+    split : bool
+        Parts are written (`part_path` of `path`).
+    written : list of Path
+        Files complete so far, in order.
+    """
+
+    def __init__(self, stream, path: Path | None, viewer_sinks, blueprint, recording_name: str,
+                 split: bool = False):
+        self.stream = stream
+        self.path = None if path is None else Path(path)
+        self.split = split and path is not None
+        self.written: list[Path] = []
+        self._viewer_sinks = list(viewer_sinks)
+        self._blueprint = blueprint
+        self._name = recording_name
+        self._part = 0
+        self._current: Path | None = None
+        self._last_flush = time.monotonic()
+        self._open_next()
+
+    @property
+    def current(self) -> Path | None:
+        """The file being written now (its final name)."""
+        return self._current
+
+    def _open_next(self) -> None:
+        sinks = list(self._viewer_sinks)
+        if self.path is not None:
+            self._part += 1
+            self._current = part_path(self.path, self._part) if self.split else self.path
+            self._current.parent.mkdir(parents=True, exist_ok=True)
+            sinks.insert(0, rr.FileSink(str(partial_path(self._current))))
+        rr.set_sinks(*sinks, default_blueprint=self._blueprint, recording=self.stream)
+        self.stream.send_recording_name(self._name)
+
+    def _finish(self, path: Path | None) -> None:
+        """Rename a closed file from its partial name to its final name."""
+        if path is None:
+            return
+        tmp = partial_path(path)
+        if tmp.exists():
+            tmp.replace(path)
+            self.written.append(path)
+
+    def checkpoint(self, force: bool = False) -> None:
+        """Flush to the file when `FLUSH_EVERY_S` passed since the last flush (or `force`)."""
+        now = time.monotonic()
+        if force or now - self._last_flush >= FLUSH_EVERY_S:
+            self.stream.flush()
+            self._last_flush = time.monotonic()
+
+    def next_part(self) -> None:
+        """Close the current part (footer written, renamed) and open the next one.
+
+        What was logged as static must be logged again: each part stands alone.
+        """
+        if not self.split:
+            raise RuntimeError("next_part() on a recording that is not split")
+        self.stream.flush()
+        previous = self._current
+        self._open_next()  # replacing the sinks closes the previous file and writes its footer
+        self._finish(previous)
+
+    def close(self, complete: bool = True) -> None:
+        """Flush and close; rename the last file when `complete`, else leave it ``.partial``."""
+        self.stream.flush()
+        self.stream.disconnect()
+        if complete:
+            self._finish(self._current)
+            self._current = None
+
+    def stale_parts(self) -> list[Path]:
+        """Parts of an earlier, longer run with the same name, left as they were."""
+        if not self.split:
+            return []
+        mine = set(self.written)
+        return sorted(p for p in self.path.parent.glob(f"{self.path.stem}.part[0-9][0-9][0-9]"
+                                                       f"{self.path.suffix or '.rrd'}")
+                      if p not in mine)
+
+
 @contextlib.contextmanager
-def open_recording(output: Output, *, recording_name: str, default_path: Path,
-                   blueprint=None, echo=click.echo):
-    """Open a recording stream on the chosen sinks.
+def open_recording_files(output: Output, *, recording_name: str, default_path: Path,
+                         blueprint=None, split: bool = False, echo=click.echo):
+    """Open a recording on the chosen sinks and yield a `Recording`.
 
     Parameters
     ----------
@@ -141,27 +255,29 @@ def open_recording(output: Output, *, recording_name: str, default_path: Path,
     default_path : Path
         The ``.rrd`` written when no sink is chosen.
     blueprint : rerun.blueprint.Blueprint, optional
-        Default layout; it reaches files and viewers alike.
+        Default layout; it reaches files and viewers alike (each part of a split one).
+    split : bool
+        Write the file in parts (`Recording.next_part`); not with a viewer.
 
-    Yields
-    ------
-    rerun.RecordingStream
+    The file is complete under its name only when the block ends normally or
+    with `KeyboardInterrupt`; after another error it is left as
+    ``NAME.partial`` (readable, and said so).
     """
     if output.spawn and not has_display():
         raise OutputError(
             "--spawn needs a display and there is none here (no DISPLAY); "
             "use --save FILE.rrd and open it elsewhere with `rerun FILE.rrd`, or --serve"
         )
+    if split and output.any_viewer():
+        raise OutputError("--split-every splits the .rrd file: it cannot be combined with "
+                          "--spawn, --connect or --serve (a viewer keeps the whole recording)")
     rec = rr.RecordingStream(APP_ID, recording_id=None)
-    rec.send_recording_name(recording_name)
     sinks = []
     path = output.save or (None if output.any_viewer() else default_path)
     replaced = False
     if path is not None:
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        replaced = path.exists()
-        sinks.append(rr.FileSink(str(path)))
+        replaced = (part_path(path, 1) if split else path).exists()
     server = None
     if output.serve:
         server, grpc, web = _start_local_server()
@@ -175,16 +291,21 @@ def open_recording(output: Output, *, recording_name: str, default_path: Path,
     if output.spawn:
         rr.spawn(connect=False, recording=rec)
         sinks.append(rr.GrpcSink())
-    rr.set_sinks(*sinks, default_blueprint=blueprint, recording=rec)
-    ok = False
+    recording = Recording(rec, path, sinks, blueprint, recording_name, split=split)
+    ok = complete = False
     try:
-        yield rec
-        ok = True
+        yield recording
+        ok = complete = True
+    except KeyboardInterrupt:
+        complete = True  # stopped hard: what was logged is kept, as the export is
+        raise
     finally:
-        rec.flush()
-        if path is not None and ok:
-            what = "replaced" if replaced else "wrote"
-            echo(f"{what} {path}  (open it with: rerun {path})")
+        if server is None:
+            recording.close(complete)
+        else:
+            rec.flush()
+        if path is not None:
+            _say_written(recording, path, ok, complete, replaced, echo)
         if server is not None:
             try:
                 if ok:
@@ -193,7 +314,39 @@ def open_recording(output: Output, *, recording_name: str, default_path: Path,
             except KeyboardInterrupt:
                 pass
             finally:
-                rec.disconnect()  # before the server goes, so nothing is sent to a closed port
+                recording.close(complete)  # before the server goes: nothing sent to a closed port
                 _stop_server(server)
-        else:
-            rec.disconnect()
+
+
+def _say_written(recording: Recording, path: Path, ok: bool, complete: bool, replaced: bool,
+                 echo) -> None:
+    current = recording.current
+    if not complete and current is not None:
+        echo(f"the recording so far is in {partial_path(current)} (open it with: rerun "
+             f"{partial_path(current)})")
+    elif recording.split and recording.written:
+        first, last = recording.written[0], recording.written[-1]
+        what = f"{first}" if len(recording.written) == 1 else f"{first} .. {last.name}"
+        pattern = path.parent / f"{path.stem}.part*{path.suffix or '.rrd'}"
+        echo(f"wrote {len(recording.written)} part(s): {what}  (open them together with: "
+             f"rerun {pattern})")
+        stale = recording.stale_parts()
+        if stale:
+            echo(f"note: {len(stale)} part(s) of an earlier, longer run were left as they were, "
+                 f"first {stale[0]}")
+    elif ok:
+        echo(f"{'replaced' if replaced else 'wrote'} {path}  (open it with: rerun {path})")
+
+
+@contextlib.contextmanager
+def open_recording(output: Output, *, recording_name: str, default_path: Path,
+                   blueprint=None, echo=click.echo):
+    """Open a recording stream on the chosen sinks (`open_recording_files`, one file).
+
+    Yields
+    ------
+    rerun.RecordingStream
+    """
+    with open_recording_files(output, recording_name=recording_name, default_path=default_path,
+                              blueprint=blueprint, echo=echo) as recording:
+        yield recording.stream
