@@ -60,3 +60,32 @@ def test_an_interrupted_replay_keeps_every_processed_frame(long_session, tmp_pat
     assert "(partial)" in out and f"stopped up to frame {k - 1}" in err
     assert _frames_in(rrd) == set(range(k))  # readable, and holds exactly those frames
     assert not partial.exists()
+
+
+@pytest.mark.filterwarnings("ignore:RRD file has no footer")  # killed: the footer never came
+def test_a_killed_replay_leaves_readable_partial_files_and_nothing_under_the_final_names(
+        long_session, tmp_path):
+    export, rrd = tmp_path / "e.csv", tmp_path / "r.rrd"
+    part_export, part_rrd = tmp_path / "e.csv.partial", tmp_path / "r.rrd.partial"
+    exe = Path(sys.executable).with_name("scara-view")
+    proc = subprocess.Popen([str(exe), "replay", str(long_session), "--export", str(export),
+                             "--save", str(rrd), "--undistort-every", "0"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 90
+
+    def flushed_rows() -> int:
+        try:
+            return max(0, len(part_export.read_text().splitlines()) - 1)
+        except OSError:
+            return 0
+
+    while flushed_rows() == 0 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)  # rows reach the file at the first flush (2 s in)
+    assert proc.poll() is None, "the replay ended before it could be killed"
+    proc.kill()  # SIGKILL: no handler runs
+    proc.wait(30)
+    assert not export.exists() and not rrd.exists()
+    rows = list(csv.DictReader(part_export.open()))
+    assert rows and [int(r["frame"]) for r in rows] == list(range(len(rows)))
+    frames = _frames_in(part_rrd)  # readable without its footer, up to its last flush
+    assert frames and frames == set(range(len(frames)))

@@ -1,0 +1,57 @@
+"""A recording in parts (--split-every): one complete .rrd per part, each standing alone."""
+
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+from rerun.chunk import RrdReader
+
+from scara_view.cli.main import cli
+from scara_view.jobs import FrameRange, LogOptions, resolve_specs, run_replay_job
+from scara_view.rerun_log.blueprints import blueprint_for
+from scara_view.rerun_log.sinks import Output, open_recording_files, part_path
+from scara_view.session import Session
+
+DEMO = Path(__file__).resolve().parents[2] / "sessions" / "demo"
+
+
+def _frames(reader: RrdReader) -> list[int]:
+    chunks = reader.stream().filter(content="/joints/joint1/encoder", is_static=False).to_chunks()
+    return sorted(f for c in chunks for f in c.to_record_batch().column("frame").to_pylist())
+
+
+def test_parts_hold_consecutive_frames_each_with_its_static_data_and_layout(tmp_path):
+    path = tmp_path / "r.rrd"
+    said = []
+    specs = resolve_specs()
+    with open_recording_files(Output(save=path), recording_name="t", default_path=path,
+                              blueprint=blueprint_for([s.key for s in specs]), split=True,
+                              echo=said.append) as rec:
+        job = run_replay_job(Session(DEMO), specs, frames=FrameRange(0, 25),
+                             recording=rec, log=LogOptions(images=False, undistort_every=0,
+                                                           split_every=10))
+    assert job.processed == 25
+    parts = [part_path(path, k) for k in (1, 2, 3)]
+    assert sorted(tmp_path.iterdir()) == parts  # no partial file left, no unsplit file
+    ids = set()
+    for part, want in zip(parts, [range(0, 10), range(10, 20), range(20, 25)], strict=True):
+        reader = RrdReader(part)
+        reader.store()  # complete: it has its footer
+        assert _frames(reader) == list(want)
+        assert reader.stream().filter(content="/world/reach", is_static=True).to_chunks()
+        assert reader.blueprints()
+        ids |= {r.recording_id for r in reader.recordings()}
+    assert len(ids) == 1  # one recording: the viewer shows the parts as one
+    assert any("wrote 3 part(s)" in s and "r.part*.rrd" in s for s in said)
+
+
+def test_split_needs_a_file_not_a_viewer(tmp_path):
+    res = CliRunner().invoke(cli, ["replay", str(DEMO), "--frames", "0:2", "--split-every", "1",
+                                   "--connect", "rerun+http://127.0.0.1:1/proxy"])
+    assert res.exit_code == 2 and "--split-every" in res.output
+
+
+@pytest.mark.parametrize("bad", ["-1", "x"])
+def test_split_every_is_a_count(bad):
+    res = CliRunner().invoke(cli, ["replay", str(DEMO), "--split-every", bad])
+    assert res.exit_code == 2 and "--split-every" in res.output
