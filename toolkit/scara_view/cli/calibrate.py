@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .main import UserError, friendly_errors
+from .main import UserError, allow_outside_option, friendly_errors
 
 
 def _rerun_output_options(fn):
@@ -22,8 +22,9 @@ def _rerun_output_options(fn):
 @click.option("--no-log", is_flag=True, help="Do not write a Rerun recording.")
 @click.option("--quiet", "-q", is_flag=True, help="Print only the result, not each photo.")
 @_rerun_output_options
+@allow_outside_option
 @friendly_errors
-def calibrate(session, force, keep_outliers, no_log, quiet, output):
+def calibrate(session, force, keep_outliers, no_log, quiet, allow_outside, output):
     """Calibrate SESSION's camera (calibration/intrinsics/*) and marker plane (calibration/plane.*).
 
     Writes calibration/camera.yaml and calibration/plane.yaml as the manifest's
@@ -49,7 +50,7 @@ def calibrate(session, force, keep_outliers, no_log, quiet, output):
     from ..jobs import stop_on_signals
     from ..session import Session
 
-    sess = Session(session)
+    sess = Session(session, allow_outside=allow_outside)
     progress = None if quiet else (lambda msg: click.echo(f"  {msg}"))
     with stop_on_signals() as stop:
         run = calibrate_session(sess, force=force, keep_outliers=keep_outliers,

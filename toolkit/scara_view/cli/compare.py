@@ -9,7 +9,7 @@ import click
 from ..rerun_log.blueprints import compare_blueprint
 from ..rerun_log.sinks import output_options
 from ..session.session import Session
-from .main import friendly_errors
+from .main import allow_outside_option, friendly_errors
 from .replay import frame_options, pipeline_options, resolve_specs, run_and_log
 
 DEFAULT = ("paper-kf", "paper-pf")
@@ -20,9 +20,10 @@ DEFAULT = ("paper-kf", "paper-pf")
 @pipeline_options
 @frame_options(undistort_every=0)
 @output_options
+@allow_outside_option
 @friendly_errors
 def compare(session, pipelines, presets, frames, export, undistort_every, undistort_scale,
-            no_images, split_every, output):
+            no_images, split_every, allow_outside, output):
     """Run several pipelines over the same frames of SESSION in one pass, side by side.
 
     The recording has one camera view per pipeline with its own detections,
@@ -39,7 +40,7 @@ def compare(session, pipelines, presets, frames, export, undistort_every, undist
       scara-view compare sessions/demo --preset paper-kf --preset default
       scara-view compare sessions/demo -p contour+kalman -p 'blob(method=log)+kalman'
     """
-    s = Session(session)
+    s = Session(session, allow_outside=allow_outside)
     specs = resolve_specs(pipelines, presets, default=DEFAULT)
     run_and_log(s, specs, command="compare", output=output, frames=frames, export=export,
                 undistort_every=undistort_every, undistort_scale=undistort_scale,

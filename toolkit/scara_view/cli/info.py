@@ -8,7 +8,7 @@ import click
 
 from ..session.inspection import inspect_session
 from ..session.session import Session
-from .main import friendly_errors
+from .main import allow_outside_option, friendly_errors
 
 PROGRESS_FROM = 50  # frames; shorter sessions decode without a progress bar
 
@@ -17,8 +17,9 @@ PROGRESS_FROM = 50  # frames; shorter sessions decode without a progress bar
 @click.argument("session", type=click.Path(path_type=str))
 @click.option("--no-decode", is_flag=True,
               help="Do not decode every frame (faster; undecodable frames are not found).")
+@allow_outside_option
 @friendly_errors
-def info(session, no_decode):
+def info(session, no_decode, allow_outside):
     """Print what SESSION holds and every problem found in it.
 
     \b
@@ -32,7 +33,7 @@ def info(session, no_decode):
     Exit status: 0 no problems, 1 problems found (listed at the end),
     2 the session cannot be used at all (one-line error).
     """
-    s = Session(session)
+    s = Session(session, allow_outside=allow_outside)
 
     def progress(frames, n):
         if n < PROGRESS_FROM:

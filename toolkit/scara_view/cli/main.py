@@ -38,6 +38,15 @@ def friendly_errors(fn):
     return wrapper
 
 
+def allow_outside_option(fn):
+    """``--allow-outside``, for every command that opens a session (passed on as ``allow_outside``)."""
+    return click.option(
+        "--allow-outside", is_flag=True,
+        help="Read files the session names that lie outside its folder ('..', absolute paths, "
+             "symlinks pointing out). Refused by default: a session is a folder that people "
+             "pass around.")(fn)
+
+
 @click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
 @click.version_option(__version__, prog_name="scara-view")
 def cli():

@@ -13,7 +13,7 @@ from ..pipeline.spec import PRESETS
 from ..rerun_log.blueprints import blueprint_for
 from ..rerun_log.sinks import default_rrd, open_recording_files, output_options
 from ..session.session import Session
-from .main import friendly_errors
+from .main import allow_outside_option, friendly_errors
 
 
 def pipeline_options(fn):
@@ -110,9 +110,10 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
 @pipeline_options
 @frame_options(undistort_every=1)
 @output_options
+@allow_outside_option
 @friendly_errors
 def replay_cmd(session, pipelines, presets, frames, export, undistort_every, undistort_scale,
-               no_images, split_every, output):
+               no_images, split_every, allow_outside, output):
     """Replay SESSION through marker detectors and trackers, and log every step to Rerun.
 
     For each frame: detect the markers, track them, map them to the marker plane
@@ -135,7 +136,7 @@ def replay_cmd(session, pipelines, presets, frames, export, undistort_every, und
       scara-view replay sessions/demo --preset paper-kf --export kf.csv
       scara-view replay sessions/demo -p 'blob(method=log)+kalman' --spawn
     """
-    s = Session(session)
+    s = Session(session, allow_outside=allow_outside)
     specs = resolve_specs(pipelines, presets)
     run_and_log(s, specs, command="replay", output=output, frames=frames, export=export,
                 undistort_every=undistort_every, undistort_scale=undistort_scale,

@@ -12,7 +12,7 @@ from ..evaluation.report import FORMATS, format_report
 from ..jobs import parse_frame_range, resolve_specs, run_replay_job, stop_on_signals
 from ..pipeline.spec import parse_pipeline
 from ..session.session import Session
-from .main import UserError, friendly_errors
+from .main import UserError, allow_outside_option, friendly_errors
 from .replay import pipeline_options
 
 DEFAULT = ("paper-kf", "paper-pf", "default")
@@ -70,8 +70,9 @@ def labels_for(sessions) -> list[str]:
                    "(needs scara-view[plots]).")
 @click.option("--frames", metavar="START:STOP[:STEP]",
               help="Report only these frames of every session, e.g. 0:40 or ::2.")
+@allow_outside_option
 @friendly_errors
-def report(sessions, pipelines, presets, fmt, output, plots_dir, frames):
+def report(sessions, pipelines, presets, fmt, output, plots_dir, frames, allow_outside):
     """Errors against the encoders, coverage and gaps for one or more SESSIONS.
 
     Runs each pipeline over each session (no Rerun recording) and prints, per
@@ -101,7 +102,7 @@ def report(sessions, pipelines, presets, fmt, output, plots_dir, frames):
             raise UserError("--plots needs matplotlib: install scara-view[plots] "
                             "(pip install 'scara-view[plots]')")
     specs = resolve_specs(pipelines, presets) if (pipelines or presets) else default_specs()
-    loaded = [Session(p) for p in sessions]
+    loaded = [Session(p, allow_outside=allow_outside) for p in sessions]
     for s in loaded:
         check_session(s)
     ranges = [parse_frame_range(frames, len(s)) for s in loaded]

@@ -53,6 +53,16 @@ class SessionReport:
             self.problem(f"{kind}: ... and {total - MAX_LISTED} more")
 
 
+def _outside(s: Session, path, what: str, rep: SessionReport) -> bool:
+    """True (and a problem reported) when `path` leads out of the session folder."""
+    try:
+        s.inside(path, what)
+    except SessionError as e:
+        rep.problem(str(e))
+        return True
+    return False
+
+
 def _fmt_range(r) -> str:
     lo, hi = r
     return f"[{','.join(map(str, lo))}]-[{','.join(map(str, hi))}]"
@@ -138,7 +148,9 @@ def inspect_session(session: Session, *, decode: bool = True,
     cal = s.calibration_dir
     cam = None
     cam_path = cal / "camera.yaml"
-    if not cam_path.is_file():
+    if _outside(s, cam_path, "calibration file", rep):
+        lines.append("camera.yaml: not read (outside the session folder)")
+    elif not cam_path.is_file():
         lines.append("camera.yaml: absent")
     else:
         try:
@@ -160,7 +172,9 @@ def inspect_session(session: Session, *, decode: bool = True,
                 rep.problem(f"{cam_path}: camera_model {cam.model} but session.toml [camera] "
                             f"model is {m.camera_model}")
     plane_path = cal / "plane.yaml"
-    if not plane_path.is_file():
+    if _outside(s, plane_path, "calibration file", rep):
+        lines.append("plane.yaml: not read (outside the session folder)")
+    elif not plane_path.is_file():
         lines.append("plane.yaml: absent")
     else:
         try:
@@ -174,9 +188,17 @@ def inspect_session(session: Session, *, decode: bool = True,
             if not cam_path.is_file():
                 rep.problem(f"{plane_path}: present without camera.yaml (pixels cannot be "
                             "undistorted to the plane)")
-    photos = s.intrinsics_photos()
+    try:
+        photos = s.intrinsics_photos()
+    except SessionError as e:
+        rep.problem(str(e))
+        photos = []
     lines.append(f"intrinsics photos: {len(photos)}" if photos else "intrinsics photos: absent")
-    pp = s.plane_photo()
+    try:
+        pp = s.plane_photo()
+    except SessionError as e:
+        rep.problem(str(e))
+        pp = None
     lines.append(f"plane photo: {pp.name}" if pp else "plane photo: absent")
     if photos and m.intrinsics_target is None:
         rep.problem(f"{m.path}: calibration/intrinsics/ has photos but there is no "
@@ -210,7 +232,9 @@ def inspect_session(session: Session, *, decode: bool = True,
 
     # -- annotations --------------------------------------------------------------
     ann_path = s.root / "annotations.csv"
-    if not ann_path.is_file():
+    if _outside(s, ann_path, "annotations.csv", rep):
+        rep.add("annotations", "annotations.csv: not read (outside the session folder)")
+    elif not ann_path.is_file():
         rep.add("annotations", "annotations.csv: absent")
     else:
         try:

@@ -17,6 +17,7 @@ from ..geometry.camera import CameraModel
 from ..geometry.plane import PlaneHomography
 from .annotations import read_annotations
 from .calibration_files import read_camera, read_plane
+from .containment import check_folder_entries, check_inside, resolve_root
 from .encoders import EncoderTrack, read_encoders
 from .errors import SessionError
 from .frames import (
@@ -50,11 +51,15 @@ class Session:
     ----------
     path : str or Path
         The session folder.
+    allow_outside : bool
+        Read files that the session names but that resolve outside its folder
+        (``..``, absolute paths, symlinks pointing out); refused by default
+        (`containment`).
 
     Raises
     ------
     SessionError
-        When the manifest or the frame list is unusable.
+        When the manifest or the frame list is unusable, or a path leaves the folder.
 
     Examples
     --------
@@ -63,25 +68,29 @@ class Session:
     ...     print(frame.index, frame.t, frame.image.shape)
     """
 
-    def __init__(self, path):
+    def __init__(self, path, *, allow_outside: bool = False):
         self.root = Path(path)
         if not self.root.exists():
             raise SessionError(self.root, "no such folder")
         if not self.root.is_dir():
             raise SessionError(self.root, "a session is a folder, not a file")
-        self.manifest: Manifest = load_manifest(self.root)
+        self.allow_outside = bool(allow_outside)
+        self._real_root = resolve_root(self.root)
+        self.manifest: Manifest = load_manifest(self.inside(self.root / "session.toml", "manifest"))
         m = self.manifest
         vfps = 0.0
         if m.video:
-            self._video = self.root / m.video
+            self._video = self.inside(self.root / m.video, "[frames] video", "[frames] video")
             n, vfps, self._video_size = probe_video(self._video)
             self.files = [video_frame_name(self._video.name, i) for i in range(n)]
         else:
             self._video = None
             self._video_size = None
             self.files = list_frame_files(self.root / "frames")
+            if not self.allow_outside:
+                check_folder_entries(self._real_root, self.root / "frames", self.files, "frame")
         self._index = {f: i for i, f in enumerate(self.files)}
-        csv_path = self.root / "frames.csv"
+        csv_path = self.inside(self.root / "frames.csv", "frames.csv")
         if csv_path.is_file():
             self.times = read_frame_times(csv_path, self.files,
                                           video=self._video.name if self._video else None)
@@ -99,6 +108,18 @@ class Session:
 
     def __len__(self) -> int:
         return len(self.files)
+
+    def inside(self, path: Path, what: str, where: str | None = None) -> Path:
+        """`path` itself when it resolves inside the session folder (or `allow_outside`).
+
+        Raises
+        ------
+        SessionError
+            Naming the path, where it leads and how to allow it.
+        """
+        if self.allow_outside:
+            return Path(path)
+        return check_inside(self._real_root, Path(path), what, where)
 
     def __repr__(self) -> str:
         return f"Session({str(self.root)!r}, {len(self)} frames)"
@@ -207,7 +228,7 @@ class Session:
     @cached_property
     def encoders(self) -> EncoderTrack | None:
         """Encoder ground truth, or None when ``encoders.csv`` is absent."""
-        p = self.root / "encoders.csv"
+        p = self.inside(self.root / "encoders.csv", "encoders.csv")
         if not p.is_file():
             return None
         return read_encoders(p, self.manifest.counts_per_rev, self.manifest.zero_counts)
@@ -222,7 +243,7 @@ class Session:
     @cached_property
     def annotations(self) -> dict[str, dict[str, np.ndarray]] | None:
         """``{file: {marker: (u, v)}}`` from ``annotations.csv``, or None when absent."""
-        p = self.root / "annotations.csv"
+        p = self.inside(self.root / "annotations.csv", "annotations.csv")
         if not p.is_file():
             return None
         return read_annotations(p, self.manifest.marker_names, self.files,
@@ -231,27 +252,29 @@ class Session:
     @cached_property
     def camera(self) -> CameraModel | None:
         """Intrinsics from ``calibration/camera.yaml``, or None when absent."""
-        p = self.calibration_dir / "camera.yaml"
+        p = self.inside(self.calibration_dir / "camera.yaml", "calibration file")
         return read_camera(p, default_model=self.manifest.camera_model) if p.is_file() else None
 
     @cached_property
     def plane(self) -> PlaneHomography | None:
         """Marker-plane homography from ``calibration/plane.yaml``, or None when absent."""
-        p = self.calibration_dir / "plane.yaml"
+        p = self.inside(self.calibration_dir / "plane.yaml", "calibration file")
         return read_plane(p) if p.is_file() else None
 
     def intrinsics_photos(self) -> list[Path]:
         """Photos in ``calibration/intrinsics/`` (any image suffix, any case), naturally sorted."""
-        d = self.calibration_dir / "intrinsics"
+        d = self.inside(self.calibration_dir / "intrinsics", "calibration photo folder")
         if not d.is_dir():
             return []
-        return sorted((p for p in d.iterdir() if p.is_file() and not p.name.startswith(".")
-                       and p.suffix.lower() in IMAGE_SUFFIXES),
-                      key=lambda p: natural_key(p.name))
+        photos = sorted((p for p in d.iterdir() if p.is_file() and not p.name.startswith(".")
+                         and p.suffix.lower() in IMAGE_SUFFIXES),
+                        key=lambda p: natural_key(p.name))
+        return [self.inside(p, "calibration photo") for p in photos]
 
     def plane_photo(self) -> Path | None:
         """``calibration/plane.png`` / ``.jpg`` / ``.jpeg`` (any case), or None."""
-        return _find_one(self.calibration_dir, "plane")
+        p = _find_one(self.calibration_dir, "plane")
+        return None if p is None else self.inside(p, "calibration photo")
 
     def reload(self) -> None:
         """Forget cached optional parts (after ``calibrate`` wrote new files)."""
