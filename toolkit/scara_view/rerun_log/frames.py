@@ -25,6 +25,7 @@ from ..pipeline.estimate import FrameEstimate
 from ..session.frames import Frame
 from ..session.manifest import Manifest
 from . import paths
+from .series import SeriesColumns
 
 # Colours: one per pipeline, the encoder in black; statuses as traffic lights.
 PIPELINE_COLOURS = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40),
@@ -97,6 +98,8 @@ class ReplayLogger:
         self.log_images = log_images
         self.history = {(k, m.name): deque(maxlen=history) for k in self.keys
                         for m in manifest.markers}
+        self._series = SeriesColumns(rec)
+        self._now = (0, 0.0)  # frame index and time of the frame being logged
         self._pool: ThreadPoolExecutor | None = None
         self._pending: Future | None = None
         self._particles_shown: set[tuple[str, str]] = set()
@@ -167,6 +170,7 @@ class ReplayLogger:
         rec = self.rec
         rec.set_time("frame", sequence=frame.index)
         rec.set_time("time", duration=float(frame.t))
+        self._now = (frame.index, float(frame.t))
         enc = np.full(2, np.nan) if encoder is None else np.asarray(encoder, dtype=np.float64)
         if not frame.ok and self.log_images:
             rec.log(paths.CAMERA_IMAGE, rr.Clear(recursive=False))
@@ -233,7 +237,9 @@ class ReplayLogger:
                                            labels=[me.name for me in ms], radii=[4.0]))
 
     def close(self) -> None:
-        """Wait for the last undistorted frame; call before the recording is closed."""
+        """Send the queued series, wait for the last undistorted frame; call before the
+        recording is flushed or closed."""
+        self._series.flush()
         try:
             if self._pending is not None:
                 self._pending.result()
@@ -265,7 +271,7 @@ class ReplayLogger:
     def _log_encoder(self, enc: np.ndarray) -> None:
         rec = self.rec
         for j, v in zip(paths.JOINT_NAMES, enc, strict=True):
-            rec.log(paths.joint(j, "encoder"), rr.Scalars([np.degrees(v)]))  # NaN: not covered
+            self._scalar(paths.joint(j, "encoder"), np.degrees(v))  # NaN: not covered
         if not np.isfinite(enc).all():
             rec.log(paths.WORLD_ENCODER_ARM, rr.Clear(recursive=False))
             if self.camera is not None:
@@ -372,25 +378,28 @@ class ReplayLogger:
     def _log_series(self, key: str, est: FrameEstimate, enc: np.ndarray) -> None:
         """Joint angles and errors on measured frames, exactly the frames `evaluation.summary`
         scores, so plots and tables agree; NaN elsewhere, so a line does not bridge a gap."""
-        rec = self.rec
-        nan = [float("nan")]
+        scalar = self._scalar
         est_j = np.array([est.joint1, est.joint2])
         measured = est.status == "measured"
         errs = joint_errors_deg(est_j, enc) if measured else np.full(2, np.nan)
         for j, v, e in zip(paths.JOINT_NAMES, est_j, errs, strict=True):
-            rec.log(paths.joint(j, key), rr.Scalars([np.degrees(v)] if measured else nan))
-            rec.log(paths.error(j, key), rr.Scalars([e]))
+            scalar(paths.joint(j, key), np.degrees(v) if measured else np.nan)
+            scalar(paths.error(j, key), e)
             if not measured and np.isfinite(v):
                 # A tracker's guess while a marker is out of view must not read as a measurement.
-                rec.log(paths.joint(j, f"{key}/predicted"), rr.Scalars([np.degrees(v)]))
+                scalar(paths.joint(j, f"{key}/predicted"), np.degrees(v))
         tip_err = float("nan")
         if measured and np.isfinite(enc).all() and np.all(np.isfinite(est.tip_world)):
             tip_err = float(tip_error_mm(est.tip_world, enc, self.manifest.link_lengths_mm))
-        rec.log(paths.error("tip_mm", key), rr.Scalars([tip_err]))
+        scalar(paths.error("tip_mm", key), tip_err)
         p = self.keys.index(key)
         for i, m in enumerate(self.manifest.markers):
             me = est.markers.get(m.name)
             if me is not None:
                 # Offsets keep markers and pipelines from hiding each other on the 2/1/0 levels.
                 value = paths.STATUS_VALUE[me.status] + paths.status_offset(i, p)
-                rec.log(paths.status(key, m.name), rr.Scalars([value]))
+                scalar(paths.status(key, m.name), value)
+
+    def _scalar(self, path: str, value: float) -> None:
+        """One value of a series at the current frame (sent in columns, `SeriesColumns`)."""
+        self._series.add(path, self._now[0], self._now[1], float(value))
