@@ -13,6 +13,12 @@
    contour detector's steps (`contour.find_candidates`: size and shape tests,
    limb-fit centre), which also gives the miss reasons. Blobs whose window
    cuts the blob (something larger than a marker) are dropped.
+
+The scale space is the expensive step (20-35 ms per window at 1920x1440), and
+it is only needed to *acquire* a marker. Once a tracker has locked on, its
+hint window is small (`TRACK_MAX_PIXELS`): that window is measured directly
+with step 3, as the contour detector does, and the blob search runs only on
+large windows (the whole frame at acquisition, a coasting tracker's wide one).
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ from skimage.feature import blob_dog, blob_doh, blob_log
 from .base import NO_COLOUR, REJECTED_SHAPE, REJECTED_SIZE, Detector, MarkerObservation, SearchHint
 from .colour import NEGLIGIBLE, ColourModel, Window, search_window, to_hsv
 from .contour import (
+    COARSE_MIN_PIXELS,
     Candidate,
     FrameCache,
     _check_diameter,
@@ -39,6 +46,9 @@ from .contour import (
 METHODS = ("log", "dog", "doh")
 DEFAULT_THRESHOLD = {"log": 0.1, "dog": 0.1, "doh": 0.005}
 _REASON_RANK = {NO_COLOUR: 0, REJECTED_SIZE: 1, REJECTED_SHAPE: 2}
+
+#: Windows up to this many pixels (a locked marker's) are measured without the scale space.
+TRACK_MAX_PIXELS = COARSE_MIN_PIXELS
 
 
 def find_blobs(likelihood: np.ndarray, radius_px: tuple[float, float], method: str = "log",
@@ -125,9 +135,26 @@ class BlobDetector(Detector):
     def detect(self, frame, hints: Mapping[str, SearchHint] | None = None,
                markers: Sequence[str] | None = None) -> dict[str, MarkerObservation]:
         cache = FrameCache(frame.image)
-        return windowed_search(
-            self, hints, markers, lambda win, spec: self._search(frame.image, cache, win, spec.name),
-            lambda name, got: observation(name, got[0], got[1], blobs=got[2].copy()))
+
+        def search(win, spec):
+            if win.shape[0] * win.shape[1] <= TRACK_MAX_PIXELS:
+                return self._track(frame.image, cache, win, spec)
+            return self._search(frame.image, cache, win, spec.name)
+
+        return windowed_search(self, hints, markers, search,
+                               lambda name, got: observation(name, got[0], got[1],
+                                                             blobs=got[2].copy()))
+
+    def _track(self, image, cache, win: Window, spec):
+        """A small window (a locked marker's): the full-scale measurement alone, no scale space."""
+        h, w = image.shape[:2]
+        got, why = find_candidates(
+            cache.hsv(win), spec.hsv_ranges, win.offset, diameter_px=self.diameter_px,
+            min_area=self.min_area, min_circularity=self.min_circularity, centre=self.centre,
+            image=image, interior_edges=win.interior_edges((w, h)), camera=self.camera)
+        got, why = drop_out_of_view(got, why, self.camera)
+        blobs = np.array([[c.uv[0], c.uv[1], c.radius] for c in got], float).reshape(-1, 3)
+        return got, why, blobs
 
     def _refine(self, image, cache, spec, u, v, radius):
         """Contour measurement in a window of `radius` (+4 px) around a blob."""
