@@ -20,8 +20,8 @@ import pytest
 from click.testing import CliRunner
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from hostile import base_session, copy_session, examples, long_mode, mutations, session_files
 
+from hostile import base_session, copy_session, examples, long_mode, mutations, session_files
 from scara_view.cli.main import cli
 
 #: Seconds one command may take on a 4-frame 64x48 session before it counts as a hang.

@@ -34,11 +34,29 @@ def _open_read(path: Path) -> cv2.FileStorage:
     return fs
 
 
+def _node(fs, path, key):
+    try:
+        return fs.getNode(key)
+    except (cv2.error, SystemError) as e:
+        raise SessionError(path, f"'{key}' cannot be read ({_cv_reason(e)})") from None
+
+
+def _cv_reason(e) -> str:
+    """The short reason of an OpenCV error (its message without the source location)."""
+    text = getattr(e, "err", None) or str(e)
+    return text.strip().splitlines()[-1] if text.strip() else type(e).__name__
+
+
 def _matrix(fs, path, key, shape=None) -> np.ndarray:
-    node = fs.getNode(key)
+    node = _node(fs, path, key)
     if node.empty():
         raise SessionError(path, f"missing required field '{key}'")
-    m = node.mat()
+    try:
+        m = node.mat()
+    except (cv2.error, SystemError) as e:
+        # e.g. a file cut short: rows/cols/dt/data missing or of the wrong type
+        raise SessionError(path, f"'{key}' is not a valid !!opencv-matrix (rows, cols, dt and "
+                           f"data; OpenCV: {_cv_reason(e)})") from None
     if m is None:
         raise SessionError(path, f"'{key}' is not an !!opencv-matrix")
     m = np.asarray(m, dtype=np.float64)
@@ -50,7 +68,7 @@ def _matrix(fs, path, key, shape=None) -> np.ndarray:
 
 
 def _real(fs, path, key, default=float("nan")) -> float:
-    node = fs.getNode(key)
+    node = _node(fs, path, key)
     if node.empty():
         return default
     if not (node.isReal() or node.isInt()):
@@ -59,7 +77,7 @@ def _real(fs, path, key, default=float("nan")) -> float:
 
 
 def _size(fs, path, key) -> int:
-    node = fs.getNode(key)
+    node = _node(fs, path, key)
     if node.empty():
         raise SessionError(path, f"missing required field '{key}'")
     if not node.isInt() or node.real() <= 0:
@@ -87,7 +105,7 @@ def read_camera(path, default_model: str | None = None) -> CameraModel:
     path = Path(path)
     fs = _open_read(path)
     try:
-        model_node = fs.getNode("camera_model")
+        model_node = _node(fs, path, "camera_model")
         model = None
         if not model_node.empty():
             model = model_node.string().strip()
