@@ -3,7 +3,8 @@
 1. The search window is reduced by ``scale`` (``cv2.INTER_AREA``) and turned
    into the marker's colour likelihood (`colour.ColourModel`, Eq. 17).
 2. ``skimage.feature.blob_log`` / ``blob_dog`` / ``blob_doh`` (``method``)
-   find bright blobs there, over the sigmas the expected marker size allows:
+   find bright blobs there, in the boxes around the coloured pixels only
+   (`colour_regions`), over the sigmas the expected marker size allows:
    radius ``r = sigma sqrt(2)`` for LoG and DoG, ``r = sigma`` for DoH, over
    ``[0.6 r_min, 1.3 r_max]`` at the reduced scale. (A full 1920x1440 frame
    takes seconds with ``blob_log``; at 1/4 scale tens of milliseconds.
@@ -16,7 +17,8 @@
 
 The scale space is the expensive step (20-35 ms per window at 1920x1440), and
 it is only needed to *acquire* a marker. Once a tracker has locked on, its
-hint window is small (`TRACK_MAX_PIXELS`): that window is measured directly
+hint window is small (at most `TRACK_MAX_FRACTION` of the frame; the pipeline's
+windows after lock are under 8 %): that window is measured directly
 with step 3, as the contour detector does, and the blob search runs only on
 large windows (the whole frame at acquisition, a coasting tracker's wide one).
 """
@@ -32,7 +34,6 @@ from skimage.feature import blob_dog, blob_doh, blob_log
 from .base import NO_COLOUR, REJECTED_SHAPE, REJECTED_SIZE, Detector, MarkerObservation, SearchHint
 from .colour import NEGLIGIBLE, ColourModel, Window, search_window, to_hsv
 from .contour import (
-    COARSE_MIN_PIXELS,
     Candidate,
     FrameCache,
     _check_diameter,
@@ -47,8 +48,8 @@ METHODS = ("log", "dog", "doh")
 DEFAULT_THRESHOLD = {"log": 0.1, "dog": 0.1, "doh": 0.005}
 _REASON_RANK = {NO_COLOUR: 0, REJECTED_SIZE: 1, REJECTED_SHAPE: 2}
 
-#: Windows up to this many pixels (a locked marker's) are measured without the scale space.
-TRACK_MAX_PIXELS = COARSE_MIN_PIXELS
+#: Windows up to this share of the frame's area (a locked marker's) skip the scale space.
+TRACK_MAX_FRACTION = 0.15
 
 
 def find_blobs(likelihood: np.ndarray, radius_px: tuple[float, float], method: str = "log",
@@ -135,11 +136,13 @@ class BlobDetector(Detector):
     def detect(self, frame, hints: Mapping[str, SearchHint] | None = None,
                markers: Sequence[str] | None = None) -> dict[str, MarkerObservation]:
         cache = FrameCache(frame.image)
+        reduced: dict = {}  # window -> its reduced HSV: once per frame, whatever the colour
 
         def search(win, spec):
-            if win.shape[0] * win.shape[1] <= TRACK_MAX_PIXELS:
+            w, h = self.image_size
+            if win.shape[0] * win.shape[1] <= TRACK_MAX_FRACTION * w * h:
                 return self._track(frame.image, cache, win, spec)
-            return self._search(frame.image, cache, win, spec.name)
+            return self._search(frame.image, cache, win, spec.name, reduced)
 
         return windowed_search(self, hints, markers, search,
                                lambda name, got: observation(name, got[0], got[1],
@@ -169,23 +172,34 @@ class BlobDetector(Detector):
             why = f"{REJECTED_SIZE}: no marker-sized blob at ({u:.0f}, {v:.0f})"
         return got, why
 
-    def _search(self, image, cache, win: Window, name):
+    def _reduced(self, image, win: Window, reduced: dict):
+        """HSV of the window reduced by `scale`, and the reduction factors along x and y."""
+        key = (win.x0, win.y0, win.x1, win.y1)
+        if key not in reduced:
+            crop = win.crop(image)
+            s = self.scale
+            if s < 1:
+                size = (max(1, round(crop.shape[1] * s)), max(1, round(crop.shape[0] * s)))
+                small = cv2.resize(crop, size, interpolation=cv2.INTER_AREA)
+                sx, sy = crop.shape[1] / size[0], crop.shape[0] / size[1]
+            else:
+                small, sx, sy = crop, 1.0, 1.0
+            reduced[key] = (to_hsv(small), sx, sy)
+        return reduced[key]
+
+    def _search(self, image, cache, win: Window, name, reduced=None):
         spec = self._spec[name]
-        crop = win.crop(image)
-        s = self.scale
-        if s < 1:
-            size = (max(1, round(crop.shape[1] * s)), max(1, round(crop.shape[0] * s)))
-            small = cv2.resize(crop, size, interpolation=cv2.INTER_AREA)
-            sx, sy = crop.shape[1] / size[0], crop.shape[0] / size[1]
-        else:
-            small, sx, sy = crop, 1.0, 1.0
-        lik = self._model[name].weight(to_hsv(small))
+        hsv_small, sx, sy = self._reduced(image, win, {} if reduced is None else reduced)
+        lik = self._model[name].weight(hsv_small)
         dmin, dmax = self.diameter_px
         none = np.empty((0, 3))
         if lik.max(initial=0.0) < NEGLIGIBLE:
             return [], f"{NO_COLOUR}: no pixel reached colour likelihood {NEGLIGIBLE}", none
-        found = find_blobs(lik, (0.6 * dmin / 2 / sx, 1.3 * dmax / 2 / sx), self.method,
-                           self.threshold, self.num_sigma)
+        rmin, rmax = 0.6 * dmin / 2 / sx, 1.3 * dmax / 2 / sx
+        found = [find_blobs(lik[y0:y1, x0:x1], (rmin, max(r, rmin)), self.method,
+                            self.threshold, self.num_sigma) + (x0, y0, 0)
+                 for x0, y0, x1, y1, r in colour_regions(lik, rmax)]
+        found = np.concatenate(found) if found else np.empty((0, 3))
         # Back to raw pixels: a reduced pixel's centre is at (i + 0.5) * s - 0.5.
         blobs = np.column_stack([win.x0 + (found[:, 0] + 0.5) * sx - 0.5,
                                  win.y0 + (found[:, 1] + 0.5) * sy - 0.5, found[:, 2] * sx])
@@ -217,6 +231,48 @@ class BlobDetector(Detector):
             return [], why, blobs
         reasons.sort(key=lambda r: -_REASON_RANK.get(r.split(":", 1)[0], 0))
         return [], reasons[0], blobs
+
+
+def colour_regions(likelihood: np.ndarray, max_radius: float,
+                   whole_above: float = 0.5) -> list[tuple[int, int, int, int, float]]:
+    """Boxes around the pixels of some colour likelihood, each with the largest blob radius
+    it can hold: ``(x0, y0, x1, y1, radius)``.
+
+    Outside the coloured pixels the likelihood is nil and no bright blob can
+    be centred there, so the scale space is needed only around them. A blob
+    is no larger than the coloured patch it comes from: a patch of area A
+    holds blobs up to ``1.5 sqrt(A / pi) + 1`` (at most `max_radius`). Each
+    patch's box is padded by three of those radii (a LoG's reach is four
+    sigmas, sigma = r / sqrt 2), overlapping boxes are merged (the larger
+    radius kept). When the boxes cover more than `whole_above` of the image,
+    the image is one box with `max_radius`.
+    """
+    h, w = likelihood.shape
+    mask = (likelihood >= NEGLIGIBLE).astype(np.uint8)
+    n, _, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    boxes = []
+    for x, y, bw, bh, area in stats[1:n]:
+        r = min(max_radius, 1.5 * np.sqrt(area / np.pi) + 1.0)
+        pad = int(np.ceil(3.0 * r)) + 2
+        boxes.append([max(0, x - pad), max(0, y - pad), min(w, x + bw + pad), min(h, y + bh + pad),
+                      r])
+    merged = True
+    while merged and len(boxes) > 1:
+        merged = False
+        out: list[list] = []
+        for b in boxes:
+            for o in out:
+                if b[0] < o[2] and o[0] < b[2] and b[1] < o[3] and o[1] < b[3]:
+                    o[:] = [min(o[0], b[0]), min(o[1], b[1]), max(o[2], b[2]), max(o[3], b[3]),
+                            max(o[4], b[4])]
+                    merged = True
+                    break
+            else:
+                out.append(b)
+        boxes = out
+    if sum((b[2] - b[0]) * (b[3] - b[1]) for b in boxes) > whole_above * w * h:
+        return [(0, 0, w, h, float(max_radius))]
+    return [(int(b[0]), int(b[1]), int(b[2]), int(b[3]), float(b[4])) for b in boxes]
 
 
 def _dedupe(cands: list[Candidate]) -> list[Candidate]:

@@ -184,6 +184,8 @@ class ColourModel:
         -------
         (...) float32 ndarray
         """
+        if isinstance(hsv, np.ndarray) and hsv.dtype == np.uint8:
+            return self._weight_u8(hsv)
         x = np.asarray(hsv, dtype=np.float32)
         best = None
         for mu, sg, fh, fl in zip(self.mu, self.sigma, self.flat_high, self.flat_low,
@@ -202,6 +204,41 @@ class ColourModel:
             w = np.exp(-0.5 * expo)
             best = w if best is None else np.maximum(best, w)
         return best
+
+    def _weight_u8(self, hsv: np.ndarray) -> np.ndarray:
+        """`weight` of a uint8 image by table look-up: the Gaussian of a sum of squares is the
+        product of one Gaussian per channel, and a channel has only 256 values."""
+        tables = self._tables()
+        h, s_, v = hsv[..., 0], hsv[..., 1], hsv[..., 2]
+        best = None
+        for th, ts, tv in tables:
+            w = th[h]
+            w *= ts[s_]
+            w *= tv[v]
+            best = w if best is None else np.maximum(best, w, out=best)
+        return best
+
+    def _tables(self):
+        cached = self.__dict__.get("_lut")
+        if cached is None:
+            values = np.arange(256, dtype=np.float32)
+            cached = []
+            for mu, sg, fh, fl in zip(self.mu, self.sigma, self.flat_high, self.flat_low,
+                                      strict=True):
+                per_channel = []
+                for ch in range(3):
+                    d = values - np.float32(mu[ch])
+                    if ch == 0:
+                        d = (d + HUE_PERIOD / 2) % HUE_PERIOD - HUE_PERIOD / 2
+                    if fh[ch]:
+                        d = np.minimum(d, 0)
+                    if fl[ch]:
+                        d = np.maximum(d, 0)
+                    z = d / np.float32(sg[ch])
+                    per_channel.append(np.exp(-0.5 * z * z).astype(np.float32))
+                cached.append(tuple(per_channel))
+            object.__setattr__(self, "_lut", cached)  # a frozen dataclass: cache by hand
+        return cached
 
 
 def colour_likelihood(hsv: np.ndarray, hsv_ranges) -> np.ndarray:
