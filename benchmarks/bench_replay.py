@@ -3,15 +3,19 @@
     python benchmarks/bench_replay.py [--session DIR] [--repeat 3]
 
 All numbers come from the same run on the same frames, so the ratio to the
-decode rate is what to compare across machines. The target: the default
-pipeline with its default logging runs at no less than half the speed of bare
-JPEG decoding (detection, tracking, geometry, undistortion and logging cost
-no more than the decode itself).
+decode rate is what to compare across machines. The decode and every
+configuration are measured in turn, `--repeat` rounds, and the best of each is
+kept, so that a burst of load from another process hits all of them alike; the
+load average is printed before and after (on a shared machine the ratios drop:
+the replay needs the second core that bare decoding does not). The targets:
+the default pipeline with its default logging at no less than 0.8x of bare
+JPEG decoding (`cv2.imdecode` of the file's bytes), `blob` at 0.5x.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -73,15 +77,21 @@ def main():
     session = Session(a.session or simulated_session())
     w, h = session.image_size
     print(f"session {session.root}: {len(session)} frames, {w}x{h}")
-    decode = max(bare_decode(session) for _ in range(a.repeat))
+    print("load average before: {:.1f} {:.1f} {:.1f}".format(*os.getloadavg()))
+    configs = [(text, log) for text in a.pipelines for log in (False, True)]
+    best = {c: 0.0 for c in configs}
+    decode = 0.0
+    with tempfile.TemporaryDirectory() as d:
+        for _ in range(a.repeat):
+            decode = max(decode, bare_decode(session))
+            for c in configs:
+                best[c] = max(best[c], run(session, c[0], c[1], Path(d)))
+    print("load average after: {:.1f} {:.1f} {:.1f}".format(*os.getloadavg()))
     print("\n| what | frames/s | share of decode rate |\n|---|---|---|")
     print(f"| bare JPEG decode | {decode:.1f} | 100 % |")
-    with tempfile.TemporaryDirectory() as d:
-        for text in a.pipelines:
-            for log in (False, True):
-                fps = max(run(session, text, log, Path(d)) for _ in range(a.repeat))
-                what = f"{text}, {'with' if log else 'no'} logging"
-                print(f"| {what} | {fps:.1f} | {100 * fps / decode:.0f} % |", flush=True)
+    for (text, log), fps in best.items():
+        what = f"{text}, {'with' if log else 'no'} logging"
+        print(f"| {what} | {fps:.1f} | {100 * fps / decode:.0f} % |", flush=True)
 
 
 if __name__ == "__main__":

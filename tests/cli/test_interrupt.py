@@ -88,4 +88,5 @@ def test_a_killed_replay_leaves_readable_partial_files_and_nothing_under_the_fin
     rows = list(csv.DictReader(part_export.open()))
     assert rows and [int(r["frame"]) for r in rows] == list(range(len(rows)))
     frames = _frames_in(part_rrd)  # readable without its footer, up to its last flush
-    assert frames and frames == set(range(len(frames)))
+    assert frames == set(range(len(frames)))
+    assert len(frames) >= len(rows)  # the recording is flushed before the export

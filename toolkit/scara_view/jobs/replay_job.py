@@ -219,12 +219,14 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
         last = [time.monotonic()]
 
         def checkpoint(frame, estimates, enc):
-            # What a SIGKILL can lose: the last few seconds, never what was flushed.
+            # What a SIGKILL can lose: the last few seconds, never what was flushed. The
+            # recording first: the export on disk never holds a frame the recording lacks.
             if time.monotonic() - last[0] >= FLUSH_EVERY_S:
+                if out is not None:
+                    logger.flush_series()
+                    out.checkpoint(force=True)
                 if writer is not None:
                     writer.flush()
-                if out is not None:
-                    out.checkpoint(force=True)
                 last[0] = time.monotonic()
 
         consumers.append(checkpoint)

@@ -12,6 +12,7 @@ The ``status_<m>`` / ``reason_<m>`` columns are this project's additions.
 from __future__ import annotations
 
 import csv
+import io
 import math
 from pathlib import Path
 
@@ -46,7 +47,15 @@ def estimate_row(est: FrameEstimate, marker_names) -> list[str]:
 
 
 class EstimateWriter:
-    """Stream `FrameEstimate` rows to a CSV file (atomically renamed on close)."""
+    """Stream `FrameEstimate` rows to a CSV file (atomically renamed on close).
+
+    Until `close`, the file is ``NAME.partial``. Rows reach it at each `flush`
+    (and every `FLUSH_ROWS` rows), never in between, so after a crash it holds
+    exactly the rows of the last flush: a replay flushes its recording first,
+    then the export, and the export never holds a frame the recording lacks.
+    """
+
+    FLUSH_ROWS = 5000
 
     def __init__(self, path, marker_names):
         self.path = Path(path)
@@ -54,17 +63,28 @@ class EstimateWriter:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._tmp = self.path.with_name(f"{self.path.name}.partial")  # visible: findable after a kill
         self._fh = open(self._tmp, "w", newline="", encoding="utf-8")
-        self._w = csv.writer(self._fh)
+        self._buf = io.StringIO()
+        self._w = csv.writer(self._buf)
+        self._rows = 0
         self._w.writerow(export_columns(self.marker_names))
+        self.flush()
 
     def write(self, est: FrameEstimate) -> None:
         self._w.writerow(estimate_row(est, self.marker_names))
+        self._rows += 1
+        if self._rows >= self.FLUSH_ROWS:
+            self.flush()
 
     def flush(self) -> None:
         """Hand the rows written so far to the OS (they survive the process being killed)."""
+        self._fh.write(self._buf.getvalue())
         self._fh.flush()
+        self._buf.seek(0)
+        self._buf.truncate()
+        self._rows = 0
 
     def close(self) -> None:
+        self.flush()
         self._fh.close()
         self._tmp.replace(self.path)
 

@@ -236,6 +236,10 @@ class ReplayLogger:
             self.rec.log(path, rr.Points2D(uv, colors=[STATUS_COLOUR[me.status] for me in ms],
                                            labels=[me.name for me in ms], radii=[4.0]))
 
+    def flush_series(self) -> None:
+        """Send the series queued so far (before the recording is flushed to its file)."""
+        self._series.flush()
+
     def close(self) -> None:
         """Send the queued series, wait for the last undistorted frame; call before the
         recording is flushed or closed."""
