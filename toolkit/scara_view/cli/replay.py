@@ -15,6 +15,9 @@ from ..rerun_log.sinks import default_rrd, open_recording_files, output_options
 from ..session.session import Session
 from .main import allow_outside_option, friendly_errors
 
+#: Past this many frames, a replay into one file suggests --split-every.
+LONG_RECORDING_FRAMES = 20_000
+
 
 def pipeline_options(fn):
     """``--pipeline`` / ``--preset`` options shared by replay, compare and report."""
@@ -80,6 +83,10 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
     rng = parse_frame_range(frames, len(session))
     if rng.note:
         click.secho(rng.note, fg="yellow", err=True)
+    if not split_every and len(rng) > LONG_RECORDING_FRAMES and not output.any_viewer():
+        click.secho(f"note: {len(rng)} frames in one recording: its memory grows with its length "
+                    "(Rerun indexes every chunk until the file is closed); --split-every "
+                    f"{LONG_RECORDING_FRAMES // 2} keeps it bounded", fg="yellow", err=True)
     keys = [s.key for s in specs]
     log = LogOptions(images=log_images, undistort_every=undistort_every,
                      undistort_scale=undistort_scale, split_every=split_every)

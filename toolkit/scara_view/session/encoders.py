@@ -16,13 +16,14 @@ returns NaN outside ``[t_first, t_last]``: never extrapolate.
 
 from __future__ import annotations
 
+from array import array
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..geometry.kinematics import wrap_angle
-from .csv_tables import number, read_table
+from .csv_tables import cell_number, iter_rows
 from .errors import SessionError
 
 
@@ -99,31 +100,38 @@ def read_encoders(path: Path, counts_per_rev=None, zero_counts=(0.0, 0.0)) -> En
         do not strictly increase, counts without ``counts_per_rev``, no sample.
     """
     path = Path(path)
-    table = read_table(path)
-    if table.has("t", "joint1", "joint2"):
+    columns, rows = iter_rows(path)
+    if {"t", "joint1", "joint2"} <= set(columns):
         keys, source = ("joint1", "joint2"), "radians"
-    elif table.has("t", "joint1_counts", "joint2_counts"):
+    elif {"t", "joint1_counts", "joint2_counts"} <= set(columns):
         keys, source = ("joint1_counts", "joint2_counts"), "counts"
         if counts_per_rev is None:
+            rows.close()
             raise SessionError(
                 path, "has encoder counts but session.toml [arm] sets no counts_per_rev"
             )
     else:
+        rows.close()
         raise SessionError(
             path, "needs columns t,joint1,joint2 (radians) or t,joint1_counts,joint2_counts; "
-            f"has {','.join(table.columns) or 'none'}",
+            f"has {','.join(columns) or 'none'}",
         )
-    if not table.rows:
+    # Straight into arrays: 24 bytes a sample, however long the file.
+    values = array("d")
+    prev_t, prev_line = None, None
+    for line, row in rows:
+        t = cell_number(path, line, row, "t")
+        if prev_t is not None and t <= prev_t:
+            rows.close()
+            raise SessionError(
+                path, f"t must strictly increase: t={t:g} follows t={prev_t:g} (line {prev_line})",
+                f"line {line}")
+        values.extend((t, cell_number(path, line, row, keys[0]),
+                       cell_number(path, line, row, keys[1])))
+        prev_t, prev_line = t, line
+    if not values:
         raise SessionError(path, "has a header but no samples")
-    a = np.array([[number(table, line, row, k) for k in ("t",) + keys]
-                  for line, row in table.rows])
-    bad = np.flatnonzero(np.diff(a[:, 0]) <= 0)
-    if bad.size:
-        i = int(bad[0])
-        raise SessionError(
-            path, f"t must strictly increase: t={a[i + 1, 0]:g} follows t={a[i, 0]:g} "
-            f"(line {table.rows[i][0]})", f"line {table.rows[i + 1][0]}",
-        )
+    a = np.frombuffer(values, dtype=np.float64).reshape(-1, 3)
     joints = a[:, 1:3]
     if source == "counts":
         cpr = np.asarray(counts_per_rev, dtype=np.float64)
