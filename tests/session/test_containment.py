@@ -94,7 +94,7 @@ def test_the_commands_refuse_in_one_line_and_allow_with_the_flag(tmp_path):
     root = _video_session(tmp_path, str(out))
     runner = CliRunner()
     for cmd in (["info"], ["replay", "--no-images"], ["compare", "--no-images"],
-                ["calibrate", "--no-log"], ["report"]):
+                ["calibrate", "--no-log"], ["report"], ["tune"]):
         res = runner.invoke(cli, [*cmd, str(root)], catch_exceptions=False)
         assert res.exit_code == 2, (cmd, res.output)
         lines = res.output.strip().splitlines()

@@ -10,6 +10,7 @@ import click
 from .. import plugins
 from ..evaluation.report import FORMATS, format_report
 from ..jobs import parse_frame_range, resolve_specs, run_replay_job, stop_on_signals
+from ..jobs.replay_job import check_setup
 from ..pipeline.spec import parse_pipeline
 from ..session.session import Session
 from .main import UserError, allow_outside_option, friendly_errors
@@ -105,6 +106,8 @@ def report(sessions, pipelines, presets, fmt, output, plots_dir, frames, allow_o
     loaded = [Session(p, allow_outside=allow_outside) for p in sessions]
     for s in loaded:
         check_session(s)
+        for w in check_setup(s):
+            click.secho(f"warning: {w}", fg="yellow", err=True)
     ranges = [parse_frame_range(frames, len(s)) for s in loaded]
     for r in ranges:
         if r.note:

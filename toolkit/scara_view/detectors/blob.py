@@ -36,13 +36,14 @@ from .colour import NEGLIGIBLE, ColourModel, Window, search_window, to_hsv
 from .contour import (
     Candidate,
     FrameCache,
-    _check_diameter,
     drop_out_of_view,
     find_candidates,
     image_scale,
     observation,
     windowed_search,
+    within_size,
 )
+from .sizes import detector_diameters, union
 
 METHODS = ("log", "dog", "doh")
 DEFAULT_THRESHOLD = {"log": 0.1, "dog": 0.1, "doh": 0.005}
@@ -103,8 +104,19 @@ class BlobDetector(Detector):
         Blob response threshold; default per method (`DEFAULT_THRESHOLD`).
     num_sigma : int
         Scales tried by LoG and DoH.
-    diameter_px, min_diameter_px, max_diameter_px, min_area, min_circularity, centre
-        Of the blob sizes and the full-scale refinement; as the contour detector's.
+    diameter_px : (float, float), optional
+        Accepted apparent marker diameters in pixels, as the contour
+        detector's (or the flat options ``min_diameter_px``, ``max_diameter_px``).
+    min_diameter_px, max_diameter_px : float, optional
+        The smallest and largest apparent marker diameter accepted, pixels.
+    min_area : float, optional
+        Smallest blob area in px^2 of the full-scale refinement; default half
+        the smallest disc.
+    min_circularity : float
+        Smallest circularity of the full-scale refinement (1 a disc, 0.5 a 2:1
+        ellipse); default 0.7.
+    centre : {'limb', 'circle', 'centroid', 'ellipse', 'enclosing'}
+        Sub-pixel centre method of the refinement, as the contour detector's.
     """
 
     name = "blob"
@@ -125,8 +137,9 @@ class BlobDetector(Detector):
             raise ValueError(f"scale must be in (0, 1], got {scale}")
         self.threshold = threshold
         self.num_sigma = int(num_sigma)
-        self.diameter_px = _check_diameter(diameter_px, self.image_size, min_diameter_px,
-                                           max_diameter_px)
+        self.diameters = detector_diameters(self.markers, self.image_size, diameter_px,
+                                            min_diameter_px, max_diameter_px)
+        self.diameter_px = union(self.diameters.values())
         self.min_area = min_area
         self.min_circularity = float(min_circularity)
         self.centre = centre
@@ -144,9 +157,10 @@ class BlobDetector(Detector):
                 return self._track(frame.image, cache, win, spec)
             return self._search(frame.image, cache, win, spec.name, reduced)
 
-        return windowed_search(self, hints, markers, search,
-                               lambda name, got: observation(name, got[0], got[1],
-                                                             blobs=got[2].copy()))
+        return windowed_search(
+            self, hints, markers, search,
+            lambda name, got: observation(name, *within_size(got[0], got[1], self.diameters[name]),
+                                          blobs=got[2].copy()))
 
     def _track(self, image, cache, win: Window, spec):
         """A small window (a locked marker's): the full-scale measurement alone, no scale space."""

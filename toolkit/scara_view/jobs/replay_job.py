@@ -26,7 +26,9 @@ from ..pipeline.replay import ReplayResult, build_pipelines, replay
 from ..pipeline.spec import PipelineSpec
 from ..rerun_log.frames import ReplayLogger
 from ..rerun_log.sinks import FLUSH_EVERY_S, Recording
+from ..session.calibration_files import plane_rms_problem
 from ..session.session import Session
+from ..tune.sanity import for_session as colour_sanity
 from .selection import FrameRange
 
 
@@ -77,6 +79,8 @@ class ReplayJobResult:
     specs : list of PipelineSpec
     tol_mm : list of float
         The geometric gate each pipeline used (`Pipeline.tol`).
+    colour : list of str
+        Colour sanity findings over the processed frames (`tune.sanity`).
     """
 
     result: ReplayResult
@@ -89,6 +93,7 @@ class ReplayJobResult:
     warnings: list[str] = field(default_factory=list)
     specs: list[PipelineSpec] = field(default_factory=list)
     tol_mm: list[float] = field(default_factory=list)
+    colour: list[str] = field(default_factory=list)
 
     @property
     def processed(self) -> int:
@@ -112,8 +117,11 @@ class ReplayJobResult:
         return self.processed / self.elapsed_s if self.elapsed_s > 0 else float("nan")
 
 
-def check_calibration(session: Session) -> list[str]:
-    """Set-up problems that keep a replay from giving angles, as warning lines.
+def check_setup(session: Session) -> list[str]:
+    """Set-up problems that keep a replay from giving angles it can trust, as warning lines.
+
+    No calibration; a ``plane.yaml`` whose own RMS says it cannot be right;
+    encoder angles that look like degrees.
 
     Raises
     ------
@@ -135,6 +143,12 @@ def check_calibration(session: Session) -> list[str]:
             f"{session.calibration_dir / 'camera.yaml'}: calibrated for {cam.image_size[0]}x"
             f"{cam.image_size[1]} but the frames are {session.image_size[0]}x"
             f"{session.image_size[1]}")
+    if session.plane is not None:
+        bad_fit = plane_rms_problem(session.calibration_dir / "plane.yaml", session.plane)
+        if bad_fit:
+            warnings.append(bad_fit)
+    if session.encoders is not None:
+        warnings += session.encoders.unit_problems(session.root / "encoders.csv")
     return warnings
 
 
@@ -175,10 +189,10 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
     Raises
     ------
     ValueError
-        A set-up that cannot run (see `check_calibration`, bad plugin options).
+        A set-up that cannot run (see `check_setup`, bad plugin options).
     """
     frames = frames or FrameRange(0, len(session), 1)
-    warnings = check_calibration(session)
+    warnings = check_setup(session)
     pipes = build_pipelines(session, specs)
     out = recording if isinstance(recording, Recording) else None
     stream = out.stream if out is not None else recording
@@ -230,6 +244,9 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
                 last[0] = time.monotonic()
 
         consumers.append(checkpoint)
+    sanity = colour_sanity(session)
+    if sanity is not None:
+        consumers.append(sanity.consume)
     t0 = time.perf_counter()
     try:
         result = replay(session, pipes, start=frames.start, stop=frames.stop, step=frames.step,
@@ -250,4 +267,5 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
         writer.close()
     return ReplayJobResult(result, report_rows(result, label=label), frames, elapsed,
                            None if export is None else Path(export), written[0], replaced, warnings,
-                           list(specs), [p.tol for p in pipes])
+                           list(specs), [p.tol for p in pipes],
+                           sanity.lines() if sanity is not None else [])
