@@ -26,7 +26,7 @@ from hypothesis import strategies as st
 from scara_view.session.handmade import frame_image, write_session, write_video
 
 #: Examples per test in CI; `SCARA_VIEW_FUZZ_EXAMPLES=3000 pytest tests/cli/test_fuzz.py` runs more.
-CI_EXAMPLES = 30
+CI_EXAMPLES = 50
 
 
 def examples(ci: int = CI_EXAMPLES) -> int:

@@ -12,6 +12,9 @@ stream goes on with the next frame.
 from __future__ import annotations
 
 import re
+import signal
+import subprocess
+import sys
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -239,33 +242,59 @@ def iter_image_files(frames_dir: Path, files: list[str], times: np.ndarray,
         yield read_image_file(Path(frames_dir) / files[i], i, float(times[i]))
 
 
+#: The child process of `probe_video`: OpenCV's video reader, isolated.
+_PROBE_CODE = """
+import sys
+import cv2
+cap = cv2.VideoCapture(sys.argv[1])
+if not cap.isOpened():
+    print("unopened")
+    sys.exit(0)
+n = cap.get(cv2.CAP_PROP_FRAME_COUNT)
+n = int(n) if n == n and 0 < n < 2 ** 40 else 0
+if n <= 0:
+    while cap.grab():
+        n += 1
+print(n, cap.get(cv2.CAP_PROP_FPS), int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)),
+      int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT)))
+"""
+
+#: Seconds `probe_video` waits for a video's header (and frame count) before giving up.
+PROBE_TIMEOUT_S = 120.0
+
+
 def probe_video(path: Path) -> tuple[int, float, tuple[int, int]]:
     """Frame count, fps (0 when unknown) and ``(width, height)`` of a video file.
 
     The count is the container's; when the container does not say, the frames
-    are counted by reading through the file.
+    are counted by reading through the file. The probe runs OpenCV in a child
+    process: a damaged file can make a video decoder abort the whole process
+    (a C-level crash no Python code can catch), and then only the child dies
+    and the session is refused with a message saying so. A probe that takes
+    more than `PROBE_TIMEOUT_S` seconds is refused too.
     """
     path = Path(path)
     if not path.is_file():
         raise SessionError(path, "video file named in [frames] does not exist")
-    cap = cv2.VideoCapture(str(path))
     try:
-        if not cap.isOpened():
-            raise SessionError(path, "cannot be opened as a video (unknown container or codec)")
-        n = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
-        fps = float(cap.get(cv2.CAP_PROP_FPS))
-        size = (int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT)))
-        if n <= 0:
-            n = 0
-            while cap.grab():
-                n += 1
-    finally:
-        cap.release()
+        r = subprocess.run([sys.executable, "-c", _PROBE_CODE, str(path)], capture_output=True,
+                           timeout=PROBE_TIMEOUT_S, stdin=subprocess.DEVNULL)
+    except subprocess.TimeoutExpired:
+        raise SessionError(path, f"reading the video took more than {PROBE_TIMEOUT_S:g} s: it is "
+                           "damaged or not a video this OpenCV can read") from None
+    if r.returncode < 0:
+        name = signal.Signals(-r.returncode).name
+        raise SessionError(path, f"the video decoder crashed on this file ({name}): it is damaged "
+                           "or not a video this OpenCV can read")
+    words = r.stdout.decode("ascii", "replace").split()
+    if r.returncode != 0 or not words or words[0] == "unopened" or len(words) != 4:
+        raise SessionError(path, "cannot be opened as a video (unknown container or codec)")
+    n, fps, w, h = int(words[0]), float(words[1]), int(words[2]), int(words[3])
     if n <= 0:
         raise SessionError(path, "video has no frames")
     if not np.isfinite(fps) or fps <= 0:
         fps = 0.0
-    return n, fps, size
+    return n, fps, (w, h)
 
 
 def iter_video(path: Path, times: np.ndarray, start: int = 0, stop: int | None = None,
