@@ -9,7 +9,9 @@ kept, so that a burst of load from another process hits all of them alike; the
 load average is printed before and after (on a shared machine the ratios drop:
 the replay needs the second core that bare decoding does not). The targets:
 the default pipeline with its default logging at no less than 0.8x of bare
-JPEG decoding (`cv2.imdecode` of the file's bytes), `blob` at 0.5x.
+JPEG decoding (`cv2.imdecode` of the file's bytes), `blob` at 0.5x. The last
+column, CPU time per frame summed over the threads, is the work itself and
+varies less with the load than the rates do.
 """
 
 from __future__ import annotations
@@ -33,7 +35,9 @@ from scara_view.session import Session
 PIPELINES = ["default", "paper-kf", "paper-pf", "blob+kalman", "annotations+none"]
 
 
-def bare_decode(session: Session) -> float:
+def bare_decode(session: Session) -> tuple[float, float]:
+    """Frames per second of reading + `cv2.imdecode`, and CPU ms per frame."""
+    c0 = time.process_time()
     t0 = time.perf_counter()
     n = 0
     for name in session.files:
@@ -41,10 +45,11 @@ def bare_decode(session: Session) -> float:
         img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
         assert img is not None
         n += 1
-    return n / (time.perf_counter() - t0)
+    return n / (time.perf_counter() - t0), 1000 * (time.process_time() - c0) / n
 
 
-def run(session: Session, text: str, log: bool, tmp: Path) -> float:
+def run(session: Session, text: str, log: bool, tmp: Path) -> tuple[float, float]:
+    """Frames per second of a replay, and CPU ms per frame (every thread of the process)."""
     spec = parse_pipeline(text)
     pipes = build_pipelines(session, [spec])
     consumers = []
@@ -56,15 +61,17 @@ def run(session: Session, text: str, log: bool, tmp: Path) -> float:
                               plane=session.plane)
         logger.log_static()
         consumers.append(logger.log_frame)
+    c0 = time.process_time()
     t0 = time.perf_counter()
     replay(session, pipes, consumers=consumers)
     if rec is not None:
         logger.close()
         rec.flush()
     dt = time.perf_counter() - t0
+    cpu = 1000 * (time.process_time() - c0) / len(session)
     if rec is not None:
         rec.disconnect()
-    return len(session) / dt
+    return len(session) / dt, cpu
 
 
 def main():
@@ -79,19 +86,23 @@ def main():
     print(f"session {session.root}: {len(session)} frames, {w}x{h}")
     print("load average before: {:.1f} {:.1f} {:.1f}".format(*os.getloadavg()))
     configs = [(text, log) for text in a.pipelines for log in (False, True)]
-    best = {c: 0.0 for c in configs}
-    decode = 0.0
+    best = {c: (0.0, float("inf")) for c in configs}
+    decode = (0.0, float("inf"))
+
+    def better(old, new):
+        return (max(old[0], new[0]), min(old[1], new[1]))
+
     with tempfile.TemporaryDirectory() as d:
         for _ in range(a.repeat):
-            decode = max(decode, bare_decode(session))
+            decode = better(decode, bare_decode(session))
             for c in configs:
-                best[c] = max(best[c], run(session, c[0], c[1], Path(d)))
+                best[c] = better(best[c], run(session, c[0], c[1], Path(d)))
     print("load average after: {:.1f} {:.1f} {:.1f}".format(*os.getloadavg()))
-    print("\n| what | frames/s | share of decode rate |\n|---|---|---|")
-    print(f"| bare JPEG decode | {decode:.1f} | 100 % |")
-    for (text, log), fps in best.items():
+    print("\n| what | frames/s | share of decode rate | CPU ms/frame |\n|---|---|---|---|")
+    print(f"| bare JPEG decode | {decode[0]:.1f} | 100 % | {decode[1]:.1f} |")
+    for (text, log), (fps, cpu) in best.items():
         what = f"{text}, {'with' if log else 'no'} logging"
-        print(f"| {what} | {fps:.1f} | {100 * fps / decode:.0f} % |", flush=True)
+        print(f"| {what} | {fps:.1f} | {100 * fps / decode[0]:.0f} % | {cpu:.1f} |", flush=True)
 
 
 if __name__ == "__main__":
