@@ -103,7 +103,9 @@ def test_an_unreadable_frame_is_reported_not_measured(synth):
 
 
 def test_without_calibration_pixels_are_tracked_but_no_angles(synth):
-    p = Pipeline(parse_pipeline("default"), synth.manifest, synth.size)
+    from scara_view.pipeline.spec import UNCALIBRATED_DEFAULT
+
+    p = Pipeline(UNCALIBRATED_DEFAULT, synth.manifest, synth.size)
     est = p.step(synth.frame(0, 0.2, 0.2))
     assert est.status == "none" and np.isnan(est.joint1)
     uv = synth.true_pixels(0.2, 0.2)
@@ -190,7 +192,9 @@ def _true_tip(j1, j2):
 
 def test_a_fixed_base_off_the_origin_is_its_running_mean(synth, off_base):
     frames, plane = off_base
-    p = Pipeline(parse_pipeline("default"), synth.manifest, synth.size, camera=synth.camera,
+    # The marker path (tip_world is the tip's world minus the base's); 30-degree reversals
+    # one second apart are beyond the joints tracker's motion model (its own test below).
+    p = Pipeline(parse_pipeline("contour+kalman"), synth.manifest, synth.size, camera=synth.camera,
                  plane=plane)
     seen = []  # where each noisy base detection lies in the calibration's world
     for i, f in enumerate(frames):
@@ -216,6 +220,21 @@ def test_a_fixed_base_off_the_origin_is_its_running_mean(synth, off_base):
         else:
             # one to four detections: their mean is within the noise (4 px ~ 2.7 mm)
             assert np.linalg.norm(est.tip_world - _true_tip(a, b)) < 3.0
+
+
+def test_the_joints_tracker_turns_the_arm_about_the_base_it_sees(synth, off_base):
+    """contour+joints on the same frames: its kinematic origin is the base's running mean."""
+    frames, plane = off_base
+    p = Pipeline(parse_pipeline("contour+joints(gate=none)"), synth.manifest, synth.size,
+                 camera=synth.camera, plane=plane)
+    for i, f in enumerate(frames):
+        est = p.step(f)
+        assert est.status == "measured", (i, {k: v.reason for k, v in est.markers.items()})
+        if i >= 4:
+            np.testing.assert_allclose(p.tracker.view.base(), OFF_MM, atol=0.15)
+            a, b = OFF_J1[i], OFF_J2[i]
+            assert np.degrees(np.abs([est.joint1 - a, est.joint2 - b])).max() < 0.15
+            assert np.linalg.norm(est.tip_world - _true_tip(a, b)) < 0.5
 
 
 def test_a_detected_base_off_the_origin_is_taken_where_it_is_seen(synth, off_base):
@@ -257,7 +276,9 @@ def _tip_beside_a_tomato(synth, gate_rig, k):
     # The tip is hidden; a tomato lies on link 2's line, k tolerances off the circle of
     # radius L2 around the elbow.
     a, b, first, tomato = gate_rig
-    p = _pipeline(synth)
+    # The geometric gate of the association, seen through a marker tracker (the joints
+    # tracker would report its model's tip pixel, not the one it was given).
+    p = _pipeline(synth, "contour+kalman")
     assert p.step(first).status == "measured"
     blob, uv = tomato(k, p.tol)
     est = p.step(synth.frame(1, a, b, hide=("tip",), blobs=[blob]))
@@ -280,3 +301,45 @@ def test_a_tomato_just_outside_the_gate_is_turned_away(synth, gate_rig):
     assert tip.observation.reason_code == "rejected-geometry"
     off, allowed = map(float, re.search(r"off by (\d+) mm, allowed (\d+) mm", tip.reason).groups())
     assert allowed == round(tol) and abs(off - 1.15 * tol) <= 1.0, tip.reason
+
+
+def test_joints_pipeline_follows_jumps_and_uses_its_own_angles(synth):
+    """contour+joints: angles from the joint-space tracker, its covariance in the estimate."""
+    p = _pipeline(synth, "contour+joints")
+    rng = np.random.default_rng(4)
+    q = np.radians([5.0, -10.0])
+    errs = []
+    for i in range(10):
+        q = np.clip(q + np.radians(rng.uniform(-15, 15, 2)), np.radians([-40, -60]), np.radians([40, 60]))
+        est = p.step(synth.frame(i, *q, t=2.0 * i, seed=i))
+        assert est.status == "measured", (i, {k: v.reason for k, v in est.markers.items()})
+        assert est.joints is not None and est.joint_cov.shape == (2, 2)
+        np.testing.assert_allclose([est.joint1, est.joint2], est.joints.q)
+        errs.append(np.degrees(np.abs([est.joint1 - q[0], est.joint2 - q[1]])))
+        # Its markers are the image of its joints.
+        uv = p.tracker.view.pixels(est.joints.q)
+        np.testing.assert_allclose(est.markers["tip"].uv, uv[1], atol=1e-6)
+    assert np.mean(errs, axis=0).max() < 0.6  # flat-shaded test discs at 960x720, as above
+
+
+def test_joints_needs_a_calibration(synth):
+    with pytest.raises(ValueError, match="tracker 'joints' needs a calibration"):
+        Pipeline(parse_pipeline("contour+joints"), synth.manifest, synth.size)
+    with pytest.raises(ValueError, match="base=fixed"):
+        _pipeline(synth, "contour+joints(base=detected)")
+
+
+def test_a_tip_turned_away_against_the_elbow_is_searched_again(synth):
+    """A window that holds only a red distractor: once the whole-frame search finds the
+    elbow, the distractor fails the tip's circle, and the tip is searched over the frame too."""
+    p = _pipeline(synth)
+    a, b = np.radians(10.0), np.radians(-20.0)
+    p.step(synth.frame(0, a, b, t=0.0))
+    uv1 = synth.true_pixels(a, b)
+    p.step(synth.frame(1, a, b, t=2.0))
+    # The arm moves far; a tomato sits where the old tip was, the elbow's window is empty.
+    a2, b2 = np.radians(35.0), np.radians(-20.0)
+    blobs = [Blob(tuple(uv1[2] + [4, 0]), (9, 9), RED_BGR)]
+    est = p.step(synth.frame(2, a2, b2, t=4.0, blobs=blobs))
+    assert est.status == "measured", {k: v.reason for k, v in est.markers.items()}
+    assert abs(np.degrees(est.joint2 - b2)) < 0.5
