@@ -55,3 +55,16 @@ def test_split_needs_a_file_not_a_viewer(tmp_path):
 def test_split_every_is_a_count(bad):
     res = CliRunner().invoke(cli, ["replay", str(DEMO), "--split-every", bad])
     assert res.exit_code == 2 and "--split-every" in res.output
+
+
+def test_a_replay_that_fails_before_its_first_frame_leaves_no_file(tmp_path):
+    from scara_view.session.handmade import write_session
+
+    root = write_session(tmp_path / "s", n=2, calibration=True)
+    (root / "calibration" / "camera.yaml").write_text(
+        (root / "calibration" / "camera.yaml").read_text().replace("image_width: 64",
+                                                                   "image_width: 640"))
+    out = tmp_path / "r.rrd"
+    res = CliRunner().invoke(cli, ["replay", str(root), "--save", str(out)])
+    assert res.exit_code == 2 and "camera.yaml" in res.output
+    assert not out.exists() and not (tmp_path / "r.rrd.partial").exists()

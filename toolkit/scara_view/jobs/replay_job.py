@@ -215,6 +215,8 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
                 logger.log_static()
             logger.log_frame(frame, estimates, enc)
             logged[0] += 1
+            if out is not None:
+                out.frames += 1
 
         consumers.append(log_frame)
     writer = None

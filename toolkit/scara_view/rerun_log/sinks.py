@@ -164,6 +164,9 @@ class Recording:
         Parts are written (`part_path` of `path`).
     written : list of Path
         Files complete so far, in order.
+    frames : int
+        Frames logged so far (the job counts them); a recording that fails
+        before its first frame leaves no file.
     """
 
     def __init__(self, stream, path: Path | None, viewer_sinks, blueprint, recording_name: str,
@@ -172,6 +175,7 @@ class Recording:
         self.path = None if path is None else Path(path)
         self.split = split and path is not None
         self.written: list[Path] = []
+        self.frames = 0
         self._viewer_sinks = list(viewer_sinks)
         self._blueprint = blueprint
         self._name = recording_name
@@ -229,6 +233,9 @@ class Recording:
         self.stream.disconnect()
         if complete:
             self._finish(self._current)
+            self._current = None
+        elif self.frames == 0 and self._current is not None:
+            partial_path(self._current).unlink(missing_ok=True)  # failed before any frame
             self._current = None
 
     def stale_parts(self) -> list[Path]:
