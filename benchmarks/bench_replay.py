@@ -3,15 +3,21 @@
     python benchmarks/bench_replay.py [--session DIR] [--repeat 3]
 
 All numbers come from the same run on the same frames, so the ratio to the
-decode rate is what to compare across machines. The target: the default
-pipeline with its default logging runs at no less than half the speed of bare
-JPEG decoding (detection, tracking, geometry, undistortion and logging cost
-no more than the decode itself).
+decode rate is what to compare across machines. The decode and every
+configuration are measured in turn, `--repeat` rounds, and the best of each is
+kept, so that a burst of load from another process hits all of them alike; the
+load average is printed before and after (on a shared machine the ratios drop:
+the replay needs the second core that bare decoding does not). The targets:
+the default pipeline with its default logging at no less than 0.8x of bare
+JPEG decoding (`cv2.imdecode` of the file's bytes), `blob` at 0.5x. The last
+column, CPU time per frame summed over the threads, is the work itself and
+varies less with the load than the rates do.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -29,7 +35,9 @@ from scara_view.session import Session
 PIPELINES = ["default", "paper-kf", "paper-pf", "blob+kalman", "annotations+none"]
 
 
-def bare_decode(session: Session) -> float:
+def bare_decode(session: Session) -> tuple[float, float]:
+    """Frames per second of reading + `cv2.imdecode`, and CPU ms per frame."""
+    c0 = time.process_time()
     t0 = time.perf_counter()
     n = 0
     for name in session.files:
@@ -37,10 +45,11 @@ def bare_decode(session: Session) -> float:
         img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
         assert img is not None
         n += 1
-    return n / (time.perf_counter() - t0)
+    return n / (time.perf_counter() - t0), 1000 * (time.process_time() - c0) / n
 
 
-def run(session: Session, text: str, log: bool, tmp: Path) -> float:
+def run(session: Session, text: str, log: bool, tmp: Path) -> tuple[float, float]:
+    """Frames per second of a replay, and CPU ms per frame (every thread of the process)."""
     spec = parse_pipeline(text)
     pipes = build_pipelines(session, [spec])
     consumers = []
@@ -52,15 +61,17 @@ def run(session: Session, text: str, log: bool, tmp: Path) -> float:
                               plane=session.plane)
         logger.log_static()
         consumers.append(logger.log_frame)
+    c0 = time.process_time()
     t0 = time.perf_counter()
     replay(session, pipes, consumers=consumers)
     if rec is not None:
         logger.close()
         rec.flush()
     dt = time.perf_counter() - t0
+    cpu = 1000 * (time.process_time() - c0) / len(session)
     if rec is not None:
         rec.disconnect()
-    return len(session) / dt
+    return len(session) / dt, cpu
 
 
 def main():
@@ -73,15 +84,25 @@ def main():
     session = Session(a.session or simulated_session())
     w, h = session.image_size
     print(f"session {session.root}: {len(session)} frames, {w}x{h}")
-    decode = max(bare_decode(session) for _ in range(a.repeat))
-    print("\n| what | frames/s | share of decode rate |\n|---|---|---|")
-    print(f"| bare JPEG decode | {decode:.1f} | 100 % |")
+    print("load average before: {:.1f} {:.1f} {:.1f}".format(*os.getloadavg()))
+    configs = [(text, log) for text in a.pipelines for log in (False, True)]
+    best = {c: (0.0, float("inf")) for c in configs}
+    decode = (0.0, float("inf"))
+
+    def better(old, new):
+        return (max(old[0], new[0]), min(old[1], new[1]))
+
     with tempfile.TemporaryDirectory() as d:
-        for text in a.pipelines:
-            for log in (False, True):
-                fps = max(run(session, text, log, Path(d)) for _ in range(a.repeat))
-                what = f"{text}, {'with' if log else 'no'} logging"
-                print(f"| {what} | {fps:.1f} | {100 * fps / decode:.0f} % |", flush=True)
+        for _ in range(a.repeat):
+            decode = better(decode, bare_decode(session))
+            for c in configs:
+                best[c] = better(best[c], run(session, c[0], c[1], Path(d)))
+    print("load average after: {:.1f} {:.1f} {:.1f}".format(*os.getloadavg()))
+    print("\n| what | frames/s | share of decode rate | CPU ms/frame |\n|---|---|---|---|")
+    print(f"| bare JPEG decode | {decode[0]:.1f} | 100 % | {decode[1]:.1f} |")
+    for (text, log), (fps, cpu) in best.items():
+        what = f"{text}, {'with' if log else 'no'} logging"
+        print(f"| {what} | {fps:.1f} | {100 * fps / decode[0]:.0f} % | {cpu:.1f} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .main import UserError, friendly_errors
+from .main import UserError, allow_outside_option, friendly_errors
 
 
 def _rerun_output_options(fn):
@@ -33,9 +33,10 @@ def _rerun_output_options(fn):
               help="Also write the camera as a ROS camera_info YAML (the ost.yaml layout of "
                    "camera_calibration), for ROS nodes that rectify or project.")
 @_rerun_output_options
+@allow_outside_option
 @friendly_errors
 def calibrate(session, force, keep_outliers, refine_plane, use_encoders, no_log, quiet, ros_yaml,
-              output):
+              allow_outside, output):
     """Calibrate SESSION's camera (calibration/intrinsics/*) and marker plane (calibration/plane.*).
 
     Writes calibration/camera.yaml and calibration/plane.yaml as the manifest's
@@ -44,6 +45,10 @@ def calibrate(session, force, keep_outliers, refine_plane, use_encoders, no_log,
     uses the existing camera.yaml). The recording (photos, corners, residuals,
     undistorted views, the plane grid) goes to ./<session folder>-calibrate.rrd
     in the current folder unless --save/--spawn/--connect/--serve say otherwise.
+
+    Ctrl-C (or SIGTERM) stops before the next photo or file: what was
+    written stays, nothing half-done is written, and the last line says
+    which files were and were not written (exit status 130; 143 for SIGTERM).
 
     With --refine-plane, the plane is refitted from the session's frames
     instead (the arm is its own calibration target) and nothing else is done.
@@ -57,10 +62,13 @@ def calibrate(session, force, keep_outliers, refine_plane, use_encoders, no_log,
       scara-view calibrate sessions/demo --refine-plane --force    # and write plane.yaml
     """
 
+    import sys
+
     from ..calibration.run import calibrate_session, format_report
+    from ..jobs import stop_on_signals
     from ..session import Session
 
-    sess = Session(session)
+    sess = Session(session, allow_outside=allow_outside)
     if use_encoders and not refine_plane:
         raise UserError("--use-encoders applies to --refine-plane only")
     if refine_plane and ros_yaml:
@@ -70,8 +78,18 @@ def calibrate(session, force, keep_outliers, refine_plane, use_encoders, no_log,
         _refine_plane(sess, use_encoders, force, quiet)
         return
     progress = None if quiet else (lambda msg: click.echo(f"  {msg}"))
-    run = calibrate_session(sess, force=force, keep_outliers=keep_outliers, progress=progress)
+    with stop_on_signals() as stop:
+        run = calibrate_session(sess, force=force, keep_outliers=keep_outliers,
+                                progress=progress, should_stop=stop)
     click.echo(format_report(run))
+    if run.stopped:
+        wrote = ", ".join(str(p) for p in run.written) or "nothing"
+        kept = (f"; not written: {', '.join('calibration/' + n for n in run.not_written)}"
+                if run.not_written else "")
+        click.secho(f"interrupted by {stop.signal_name}: stopped {run.stopped}; wrote {wrote}"
+                    f"{kept} (existing files were left as they were); no recording written",
+                    fg="yellow", err=True)
+        sys.exit(stop.exit_status)
     if ros_yaml:
         _write_ros_yaml(ros_yaml, run)
     if no_log:

@@ -10,7 +10,7 @@ from ..jobs.encoder_offsets import OffsetRequest
 from ..rerun_log.blueprints import compare_blueprint
 from ..rerun_log.sinks import output_options
 from ..session.session import Session
-from .main import friendly_errors
+from .main import allow_outside_option, friendly_errors
 from .replay import encoder_options, frame_options, pipeline_options, resolve_specs, run_and_log
 
 DEFAULT = ("paper-kf", "paper-pf")
@@ -22,9 +22,10 @@ DEFAULT = ("paper-kf", "paper-pf")
 @frame_options(undistort_every=0)
 @encoder_options
 @output_options
+@allow_outside_option
 @friendly_errors
 def compare(session, pipelines, presets, frames, export, undistort_every, undistort_scale,
-            no_images, encoder_offset, encoder_time_offset, output):
+            no_images, encoder_offset, encoder_time_offset, split_every, allow_outside, output):
     """Run several pipelines over the same frames of SESSION in one pass, side by side.
 
     The recording has one camera view per pipeline with its own detections,
@@ -41,9 +42,9 @@ def compare(session, pipelines, presets, frames, export, undistort_every, undist
       scara-view compare sessions/demo --preset paper-kf --preset default
       scara-view compare sessions/demo -p contour+kalman -p 'blob(method=log)+kalman'
     """
-    s = Session(session)
+    s = Session(session, allow_outside=allow_outside)
     specs = resolve_specs(pipelines, presets, default=DEFAULT)
     run_and_log(s, specs, command="compare", output=output, frames=frames, export=export,
                 undistort_every=undistort_every, undistort_scale=undistort_scale,
-                log_images=not no_images, blueprint=compare_blueprint,
+                log_images=not no_images, blueprint=compare_blueprint, split_every=split_every,
                 offsets=OffsetRequest(encoder_offset, encoder_time_offset))

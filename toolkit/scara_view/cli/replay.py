@@ -13,9 +13,12 @@ from ..jobs.replay_job import check_setup
 from ..jobs.summary import WARN, summary_lines
 from ..pipeline.spec import PRESETS
 from ..rerun_log.blueprints import blueprint_for
-from ..rerun_log.sinks import default_rrd, open_recording, output_options
+from ..rerun_log.sinks import default_rrd, open_recording_files, output_options
 from ..session.session import Session
-from .main import friendly_errors
+from .main import allow_outside_option, friendly_errors
+
+#: Past this many frames, a replay into one file suggests --split-every.
+LONG_RECORDING_FRAMES = 20_000
 
 
 def pipeline_options(fn):
@@ -79,6 +82,11 @@ def frame_options(undistort_every: int):
                          help="Size of the logged undistorted frame relative to the raw frame."),
             click.option("--no-images", is_flag=True,
                          help="Do not log camera images (small recordings)."),
+            click.option("--split-every", default=0, metavar="N", type=click.IntRange(min=0),
+                         help="Write the recording in parts of N frames each "
+                              "(NAME.part001.rrd, NAME.part002.rrd, ...), each with the layout; "
+                              "open them together with `rerun NAME.part*.rrd`. For very long "
+                              "sessions: memory stays that of one part. 0: one file."),
         ]):
             fn = opt(fn)
         return fn
@@ -96,7 +104,8 @@ def echo_lines(lines) -> None:
 
 
 def run_and_log(session: Session, specs, *, command: str, output, frames, export,
-                undistort_every, undistort_scale, log_images, blueprint, offsets=None):
+                undistort_every, undistort_scale, log_images, blueprint, offsets=None,
+                split_every=0):
     """Shared body of replay and compare: open the recording, run the job, print the summary.
 
     Ctrl-C or SIGTERM stops at the next frame boundary: the recording and the
@@ -106,14 +115,19 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
     rng = parse_frame_range(frames, len(session))
     if rng.note:
         click.secho(rng.note, fg="yellow", err=True)
+    if not split_every and len(rng) > LONG_RECORDING_FRAMES and not output.any_viewer():
+        click.secho(f"note: {len(rng)} frames in one recording: its memory grows with its length "
+                    "(Rerun indexes every chunk until the file is closed); --split-every "
+                    f"{LONG_RECORDING_FRAMES // 2} keeps it bounded", fg="yellow", err=True)
     for w in check_setup(session):
         click.secho(f"warning: {w}", fg="yellow", err=True)
     keys = [s.key for s in specs]
     log = LogOptions(images=log_images, undistort_every=undistort_every,
-                     undistort_scale=undistort_scale)
-    with open_recording(output, recording_name=f"{session.name} ({command})",
-                        default_path=default_rrd(session.root, command),
-                        blueprint=blueprint(keys, session.image_size)) as rec:
+                     undistort_scale=undistort_scale, split_every=split_every)
+    with open_recording_files(output, recording_name=f"{session.name} ({command})",
+                              default_path=default_rrd(session.root, command),
+                              blueprint=blueprint(keys, session.image_size),
+                              split=split_every > 0) as rec:
         with stop_on_signals() as stop, click.progressbar(
                 length=len(rng), label=f"{command} {session.root.name}", file=sys.stderr,
                 show_pos=True) as bar:
@@ -136,9 +150,10 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
 @frame_options(undistort_every=1)
 @encoder_options
 @output_options
+@allow_outside_option
 @friendly_errors
 def replay_cmd(session, pipelines, presets, frames, export, undistort_every, undistort_scale,
-               no_images, encoder_offset, encoder_time_offset, output):
+               no_images, encoder_offset, encoder_time_offset, split_every, allow_outside, output):
     """Replay SESSION through marker detectors and trackers, and log every step to Rerun.
 
     For each frame: detect the markers, track them, map them to the marker plane
@@ -154,7 +169,10 @@ def replay_cmd(session, pipelines, presets, frames, export, undistort_every, und
     --encoder-time-offset apply given ones, or auto the estimates.
 
     Ctrl-C stops at the next frame: the recording and the export keep every
-    frame done so far (exit status 130; 143 for SIGTERM).
+    frame done so far (exit status 130; 143 for SIGTERM). Both are written as
+    NAME.partial and renamed when complete; a replay killed outright
+    (kill -9, a power cut) leaves NAME.partial, readable up to its last
+    flush (every 2 s).
 
     \b
     Examples:
@@ -163,11 +181,11 @@ def replay_cmd(session, pipelines, presets, frames, export, undistort_every, und
       scara-view replay sessions/demo -p 'blob(method=log)+kalman' --spawn
       scara-view replay sessions/demo --encoder-offset auto --encoder-time-offset auto
     """
-    s = Session(session)
+    s = Session(session, allow_outside=allow_outside)
     specs = resolve_specs(pipelines, presets)
     run_and_log(s, specs, command="replay", output=output, frames=frames, export=export,
                 undistort_every=undistort_every, undistort_scale=undistort_scale,
-                log_images=not no_images, blueprint=blueprint_for,
+                log_images=not no_images, blueprint=blueprint_for, split_every=split_every,
                 offsets=OffsetRequest(encoder_offset, encoder_time_offset))
 
 

@@ -14,7 +14,7 @@ from ..jobs.encoder_offsets import OffsetRequest
 from ..jobs.replay_job import check_setup
 from ..pipeline.spec import parse_pipeline
 from ..session.session import Session
-from .main import UserError, friendly_errors
+from .main import UserError, allow_outside_option, friendly_errors
 from .replay import encoder_options, pipeline_options
 
 DEFAULT = ("paper-kf", "paper-pf", "default")
@@ -73,9 +73,10 @@ def labels_for(sessions) -> list[str]:
 @click.option("--frames", metavar="START:STOP[:STEP]",
               help="Report only these frames of every session, e.g. 0:40 or ::2.")
 @encoder_options
+@allow_outside_option
 @friendly_errors
 def report(sessions, pipelines, presets, fmt, output, plots_dir, frames, encoder_offset,
-           encoder_time_offset):
+           encoder_time_offset, allow_outside):
     """Errors against the encoders, coverage and gaps for one or more SESSIONS.
 
     Runs each pipeline over each session (no Rerun recording) and prints, per
@@ -115,7 +116,7 @@ def report(sessions, pipelines, presets, fmt, output, plots_dir, frames, encoder
             raise UserError("--plots needs matplotlib: install scara-view[plots] "
                             "(pip install 'scara-view[plots]')")
     specs = resolve_specs(pipelines, presets) if (pipelines or presets) else default_specs()
-    loaded = [Session(p) for p in sessions]
+    loaded = [Session(p, allow_outside=allow_outside) for p in sessions]
     for s in loaded:
         check_session(s)
         for w in check_setup(s):

@@ -9,7 +9,7 @@ import click
 
 from ..rerun_log.sinks import default_rrd, open_recording, output_options
 from ..session.session import Session
-from .main import UserError, friendly_errors
+from .main import UserError, allow_outside_option, friendly_errors
 
 
 @click.command("tune")
@@ -25,8 +25,9 @@ from .main import UserError, friendly_errors
                    "kept, and a backup session.toml.bak is made). Without it, the TOML that "
                    "would be written is printed.")
 @output_options
+@allow_outside_option
 @friendly_errors
-def tune(session, frames, points, write, output):
+def tune(session, frames, points, write, allow_outside, output):
     """Learn each clicked marker's HSV ranges and apparent size from SESSION's own frames.
 
     Click the centre of each marker in a few frames (3 to 5, with the arm in
@@ -54,7 +55,7 @@ def tune(session, frames, points, write, output):
     from ..tune.run import format_result, gather_clicks, parse_point, tune_session
     from ..tune.write import updated_text, write_updates
 
-    s = Session(session)
+    s = Session(session, allow_outside=allow_outside)
     rng = None
     if frames:
         sel = parse_frame_range(frames, len(s))

@@ -25,6 +25,7 @@ from ..pipeline.estimate import FrameEstimate
 from ..session.frames import Frame
 from ..session.manifest import Manifest
 from . import paths
+from .series import SeriesColumns
 
 # Colours: one per pipeline, the encoder in black; statuses as traffic lights.
 PIPELINE_COLOURS = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40),
@@ -103,6 +104,8 @@ class ReplayLogger:
         self.encoder_live = encoder_live
         self.history = {(k, m.name): deque(maxlen=history) for k in self.keys
                         for m in manifest.markers}
+        self._series = SeriesColumns(rec)
+        self._now = (0, 0.0)  # frame index and time of the frame being logged
         self._pool: ThreadPoolExecutor | None = None
         self._pending: Future | None = None
         self._particles_shown: set[tuple[str, str]] = set()
@@ -174,6 +177,7 @@ class ReplayLogger:
         rec = self.rec
         rec.set_time("frame", sequence=frame.index)
         rec.set_time("time", duration=float(frame.t))
+        self._now = (frame.index, float(frame.t))
         enc = np.full(2, np.nan) if encoder is None else np.asarray(encoder, dtype=np.float64)
         if not frame.ok and self.log_images:
             rec.log(paths.CAMERA_IMAGE, rr.Clear(recursive=False))
@@ -240,8 +244,14 @@ class ReplayLogger:
             self.rec.log(path, rr.Points2D(uv, colors=[STATUS_COLOUR[me.status] for me in ms],
                                            labels=[me.name for me in ms], radii=[4.0]))
 
+    def flush_series(self) -> None:
+        """Send the series queued so far (before the recording is flushed to its file)."""
+        self._series.flush()
+
     def close(self) -> None:
-        """Wait for the last undistorted frame; call before the recording is closed."""
+        """Send the queued series, wait for the last undistorted frame; call before the
+        recording is flushed or closed."""
+        self._series.flush()
         try:
             if self._pending is not None:
                 self._pending.result()
@@ -285,7 +295,7 @@ class ReplayLogger:
     def _log_encoder(self, enc: np.ndarray) -> None:
         rec = self.rec
         for j, v in zip(paths.JOINT_NAMES, enc, strict=True):
-            rec.log(paths.joint(j, "encoder"), rr.Scalars([np.degrees(v)]))  # NaN: not covered
+            self._scalar(paths.joint(j, "encoder"), np.degrees(v))  # NaN: not covered
         if not np.isfinite(enc).all():
             rec.log(paths.WORLD_ENCODER_ARM, rr.Clear(recursive=False))
             if self.camera is not None:
@@ -419,22 +429,21 @@ class ReplayLogger:
             ok = st != "none" and np.isfinite(v) and np.isfinite(s)
             for side, sign in (("hi", 1.0), ("lo", -1.0)):
                 value = np.degrees(v + sign * 2.0 * s) if ok else float("nan")
-                self.rec.log(paths.band(j, key, side), rr.Scalars([value]))
+                self._scalar(paths.band(j, key, side), value)
 
     def _log_series(self, key: str, est: FrameEstimate, enc: np.ndarray | None) -> None:
         """Each joint's angle on the frames where that joint is measured, its error there (the
         frames `evaluation.summary` scores, so plots and tables agree), NaN elsewhere so that a
         line does not bridge a gap; joint 1 goes on while the tip is out of view. Without `enc`
         (the encoders are logged after the replay) only the angles."""
-        rec = self.rec
-        nan = [float("nan")]
+        scalar = self._scalar
         est_j = np.array([est.joint1, est.joint2])
         measured = [s == "measured" for s in est.joint_status]
         for j, v, meas in zip(paths.JOINT_NAMES, est_j, measured, strict=True):
-            rec.log(paths.joint(j, key), rr.Scalars([np.degrees(v)] if meas else nan))
+            scalar(paths.joint(j, key), np.degrees(v) if meas else np.nan)
             if not meas and np.isfinite(v):
                 # A tracker's guess while a marker is out of view must not read as a measurement.
-                rec.log(paths.joint(j, f"{key}/predicted"), rr.Scalars([np.degrees(v)]))
+                scalar(paths.joint(j, f"{key}/predicted"), np.degrees(v))
         self._log_bands(key, est, est_j)
         if enc is not None:
             self._log_errors(key, est_j, est.joint_status, est.tip_world, enc)
@@ -444,17 +453,17 @@ class ReplayLogger:
             if me is not None:
                 # Offsets keep markers and pipelines from hiding each other on the 2/1/0 levels.
                 value = paths.STATUS_VALUE[me.status] + paths.status_offset(i, p)
-                rec.log(paths.status(key, m.name), rr.Scalars([value]))
+                scalar(paths.status(key, m.name), value)
 
     def _log_errors(self, key: str, joints, joint_status, tip, enc) -> None:
         measured = np.array([s == "measured" for s in joint_status])
         errs = np.where(measured, joint_errors_deg(np.asarray(joints, dtype=np.float64), enc), np.nan)
         for j, e in zip(paths.JOINT_NAMES, errs, strict=True):
-            self.rec.log(paths.error(j, key), rr.Scalars([e]))
+            self._scalar(paths.error(j, key), e)
         tip_err = float("nan")
         if measured[1] and np.isfinite(enc).all() and np.all(np.isfinite(tip)):
             tip_err = float(tip_error_mm(tip, enc, self.manifest.link_lengths_mm))
-        self.rec.log(paths.error("tip_mm", key), rr.Scalars([tip_err]))
+        self._scalar(paths.error("tip_mm", key), tip_err)
 
     def log_encoder_track(self, frames, times, encoder, traces) -> None:
         """Log the encoder series, overlays and every pipeline's errors after the replay.
@@ -477,6 +486,12 @@ class ReplayLogger:
         for i, (index, t) in enumerate(zip(frames, times, strict=True)):
             self.rec.set_time("frame", sequence=int(index))
             self.rec.set_time("time", duration=float(t))
+            self._now = (int(index), float(t))
             self._log_encoder(enc[i])
             for key, a in zip(self.keys, arrays, strict=True):
                 self._log_errors(key, a["joints"][i], a["joint_status"][i], a["tip"][i], enc[i])
+        self._series.flush()
+
+    def _scalar(self, path: str, value: float) -> None:
+        """One value of a series at the current frame (sent in columns, `SeriesColumns`)."""
+        self._series.add(path, self._now[0], self._now[1], float(value))
