@@ -174,12 +174,18 @@ def test_the_blueprint_reaches_the_file(recording):
 
 def test_gap_frames_say_their_cause(recording):
     reader, keys, _, _ = recording
-    gaps = _rows(reader, f"/events/{keys[0]}/gaps")
-    texts = [t for t in gaps.column("TextLog:text").to_pylist()]
-    texts = [t[0] if isinstance(t, list) else t for t in texts]
-    frames = [int(t.split(":")[0].split()[1]) for t in texts]
-    assert frames == [3]  # only the frame where the arm leaves the view
-    assert "outside view" in texts[0] and "encoders put" in texts[0]
+    events = _rows(reader, f"/events/{keys[0]}")
+    texts = [t[0] if isinstance(t, list) else t for t in events.column("TextLog:text").to_pylist()]
+    frames = events.column("frame").to_pylist()
+    gaps = [(f, t) for f, t in zip(frames, texts, strict=True) if "->" in t]
+    assert [f for f, _ in gaps] == [3]  # only the frame where the arm leaves the view
+    text = gaps[0][1]
+    # Several pipelines share the events view: each line says whose it is, then the markers
+    # at fault, then what that did to each joint; one entity path per pipeline.
+    assert text.startswith(f"[{keys[0]}] ")
+    text = text[len(keys[0]) + 3:]
+    assert text.split(":")[0] in ("elbow predicted", "elbow lost", "tip predicted", "tip lost")
+    assert "encoders put" in text and text.endswith("(outside view)")
 
 
 def test_a_failing_undistortion_is_an_event_not_a_crash(synth, tmp_path, monkeypatch):

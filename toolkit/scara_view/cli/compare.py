@@ -25,7 +25,8 @@ DEFAULT = ("paper-kf", "paper-pf")
 @allow_outside_option
 @friendly_errors
 def compare(session, pipelines, presets, frames, export, undistort_every, undistort_scale,
-            no_images, encoder_offset, encoder_time_offset, split_every, allow_outside, output):
+            no_images, masks, encoder_offset, encoder_time_offset, split_every, allow_outside,
+            output):
     """Run several pipelines over the same frames of SESSION in one pass, side by side.
 
     The recording has one camera view per pipeline with its own detections,
@@ -47,4 +48,5 @@ def compare(session, pipelines, presets, frames, export, undistort_every, undist
     run_and_log(s, specs, command="compare", output=output, frames=frames, export=export,
                 undistort_every=undistort_every, undistort_scale=undistort_scale,
                 log_images=not no_images, blueprint=compare_blueprint, split_every=split_every,
+                masks=masks,
                 offsets=OffsetRequest(encoder_offset, encoder_time_offset))

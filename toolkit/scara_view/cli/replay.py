@@ -82,6 +82,9 @@ def frame_options(undistort_every: int):
                          help="Size of the logged undistorted frame relative to the raw frame."),
             click.option("--no-images", is_flag=True,
                          help="Do not log camera images (small recordings)."),
+            click.option("--masks", is_flag=True,
+                         help="Outline each missed marker's HSV mask in the window where it was "
+                              "searched: what the colour test saw there (to tune its ranges)."),
             click.option("--split-every", default=0, metavar="N", type=click.IntRange(min=0),
                          help="Write the recording in parts of N frames each "
                               "(NAME.part001.rrd, NAME.part002.rrd, ...), each with the layout; "
@@ -92,6 +95,14 @@ def frame_options(undistort_every: int):
         return fn
 
     return deco
+
+
+def undistorted_size(session: Session, scale: float):
+    """The size of the logged undistorted frame (None without a camera)."""
+    if session.camera is None:
+        return None
+    w, h = session.camera.image_size
+    return max(16, int(round(w * scale))), max(16, int(round(h * scale)))
 
 
 def echo_lines(lines) -> None:
@@ -105,7 +116,7 @@ def echo_lines(lines) -> None:
 
 def run_and_log(session: Session, specs, *, command: str, output, frames, export,
                 undistort_every, undistort_scale, log_images, blueprint, offsets=None,
-                split_every=0):
+                split_every=0, masks=False):
     """Shared body of replay and compare: open the recording, run the job, print the summary.
 
     Ctrl-C or SIGTERM stops at the next frame boundary: the recording and the
@@ -123,10 +134,11 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
         click.secho(f"warning: {w}", fg="yellow", err=True)
     keys = [s.key for s in specs]
     log = LogOptions(images=log_images, undistort_every=undistort_every,
-                     undistort_scale=undistort_scale, split_every=split_every)
+                     undistort_scale=undistort_scale, split_every=split_every, masks=masks)
     with open_recording_files(output, recording_name=f"{session.name} ({command})",
                               default_path=default_rrd(session.root, command),
-                              blueprint=blueprint(keys, session.image_size),
+                              blueprint=blueprint(keys, session.image_size,
+                                                  undistorted_size(session, undistort_scale)),
                               split=split_every > 0) as rec:
         with stop_on_signals() as stop, click.progressbar(
                 length=len(rng), label=f"{command} {session.root.name}", file=sys.stderr,
@@ -153,7 +165,8 @@ def run_and_log(session: Session, specs, *, command: str, output, frames, export
 @allow_outside_option
 @friendly_errors
 def replay_cmd(session, pipelines, presets, frames, export, undistort_every, undistort_scale,
-               no_images, encoder_offset, encoder_time_offset, split_every, allow_outside, output):
+               no_images, masks, encoder_offset, encoder_time_offset, split_every, allow_outside,
+               output):
     """Replay SESSION through marker detectors and trackers, and log every step to Rerun.
 
     For each frame: detect the markers, track them, map them to the marker plane
@@ -186,6 +199,7 @@ def replay_cmd(session, pipelines, presets, frames, export, undistort_every, und
     run_and_log(s, specs, command="replay", output=output, frames=frames, export=export,
                 undistort_every=undistort_every, undistort_scale=undistort_scale,
                 log_images=not no_images, blueprint=blueprint_for, split_every=split_every,
+                masks=masks,
                 offsets=OffsetRequest(encoder_offset, encoder_time_offset))
 
 

@@ -49,12 +49,15 @@ class LogOptions:
     split_every : int
         Start a new part of the recording every N frames (0: one recording);
         needs a split `rerun_log.sinks.Recording`.
+    masks : bool
+        Outline a missed marker's HSV mask where it was searched (`rerun_log.frames`).
     """
 
     images: bool = True
     undistort_every: int = 1
     undistort_scale: float = 0.5
     split_every: int = 0
+    masks: bool = False
 
 
 @dataclass
@@ -219,7 +222,7 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
                               camera=session.camera, plane=session.plane,
                               undistort_every=log.undistort_every,
                               undistort_scale=log.undistort_scale, log_images=log.images,
-                              encoder_live=not offsets.auto)
+                              encoder_live=not offsets.auto, masks=log.masks)
         logger.log_static()
         logged = [0]
 

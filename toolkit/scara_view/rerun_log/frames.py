@@ -25,26 +25,22 @@ from ..pipeline.estimate import FrameEstimate
 from ..session.frames import Frame
 from ..session.manifest import Manifest
 from . import paths
+from .overlays import edge_pointer, ring, short_reason
 from .series import SeriesColumns
+from .style import (
+    CANDIDATE_COLOUR,
+    ENCODER_COLOUR,
+    MARKER_COLOUR,
+    lighter,
+    pipeline_colour,
+    status_colour,
+    weight_colours,
+    with_alpha,
+)
 
-# Colours: one per pipeline, the encoder in black; statuses as traffic lights.
-PIPELINE_COLOURS = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40),
-                    (148, 103, 189), (140, 86, 75), (227, 119, 194), (23, 190, 207)]
-ENCODER_COLOUR = (235, 235, 235)  # light: the viewer's background is dark
-STATUS_COLOUR = {"measured": (40, 220, 60), "predicted": (255, 170, 0), "lost": (200, 0, 0)}
-MARKER_COLOUR = {"base": (0, 160, 0), "elbow": (0, 255, 120), "tip": (255, 40, 40)}
-
-
-def _weight_colours(w: np.ndarray) -> np.ndarray:
-    """Map weights in [0, 1] to a dark-blue -> yellow ramp (uint8 RGB)."""
-    w = np.clip(np.nan_to_num(w), 0, 1)[:, None]
-    lo, hi = np.array([40, 20, 120]), np.array([255, 230, 0])
-    return (lo + (hi - lo) * w).astype(np.uint8)
-
-
-def _lighter(rgb, amount: float = 0.55) -> tuple[int, int, int]:
-    """Mix a colour with white (joint 2's error beside joint 1's)."""
-    return tuple(int(c + (255 - c) * amount) for c in rgb)
+# Kept for code that imported them from here.
+_lighter = lighter
+_weight_colours = weight_colours
 
 
 def _ellipse(centre, cov, n_sigma=2.0, n=36) -> np.ndarray | None:
@@ -81,6 +77,11 @@ class ReplayLogger:
         Size of the undistorted frame relative to the raw one.
     history : int
         Frames of track history drawn as line strips.
+    masks : bool
+        For a marker that is not measured, draw the outline of its HSV mask
+        in the window where it was searched (``camera/<pipeline>/mask/<m>``):
+        what the colour test saw. Off by default (it costs a colour
+        conversion of the window per missed marker and frame).
     encoder_live : bool
         Log the encoder series, overlays and errors with each frame; False:
         the caller logs them after the replay (`log_encoder_track`), once the
@@ -91,7 +92,8 @@ class ReplayLogger:
     def __init__(self, rec: rr.RecordingStream, manifest: Manifest, pipeline_keys: Sequence[str],
                  *, camera: CameraModel | None = None, plane: PlaneHomography | None = None,
                  image_size=None, undistort_every: int = 1, undistort_scale: float = 0.5,
-                 history: int = 30, log_images: bool = True, encoder_live: bool = True):
+                 history: int = 30, log_images: bool = True, encoder_live: bool = True,
+                 masks: bool = False):
         self.rec = rec
         self.manifest = manifest
         self.keys = list(pipeline_keys)
@@ -102,6 +104,9 @@ class ReplayLogger:
         self.undistort_scale = undistort_scale
         self.log_images = log_images
         self.encoder_live = encoder_live
+        self.masks = masks
+        self._last_uv: dict[tuple[str, str], np.ndarray] = {}  # last place each marker was seen
+        self._shown: set[str] = set()  # entity paths that hold something (to clear them once)
         self.history = {(k, m.name): deque(maxlen=history) for k in self.keys
                         for m in manifest.markers}
         self._series = SeriesColumns(rec)
@@ -112,6 +117,8 @@ class ReplayLogger:
         self._band_styled: set[str] = set()
         self._ellipse_shown: set[tuple[str, str]] = set()
         self._frame_wh = tuple(camera.image_size if camera is not None else (image_size or (1e9, 1e9)))
+        self._image_size = tuple(camera.image_size) if camera is not None else (
+            tuple(image_size) if image_size is not None else None)
         self._und_size = None
         if camera is not None:
             w, h = camera.image_size
@@ -134,33 +141,30 @@ class ReplayLogger:
             circle = c + r * np.stack([np.cos(a), np.sin(a)], 1)
             rec.log(paths.CAMERA_CIRCLE, rr.LineStrips2D([circle], colors=[(255, 255, 255, 120)],
                                                          labels=["fisheye circle"]), static=True)
-        names = ["encoder"]
-        colours = [ENCODER_COLOUR]
-        for i, k in enumerate(self.keys):
-            names.append(k)
-            colours.append(PIPELINE_COLOURS[i % len(PIPELINE_COLOURS)])
         for j in paths.JOINT_NAMES:
+            # Wide and half transparent: an estimate on top of it stays visible.
             rec.log(paths.joint(j, "encoder"),
-                    rr.SeriesLines(colors=[ENCODER_COLOUR], names=[f"{j} encoder"], widths=[2.0]),
-                    static=True)
+                    rr.SeriesLines(colors=[with_alpha(ENCODER_COLOUR, 150)],
+                                   names=[f"{j} encoder"], widths=[4.0]), static=True)
         for i, k in enumerate(self.keys):
-            col = PIPELINE_COLOURS[i % len(PIPELINE_COLOURS)]
+            col = pipeline_colour(i)
             for j in paths.JOINT_NAMES:
-                rec.log(paths.joint(j, k), rr.SeriesLines(colors=[col], names=[f"{j} {k}"]),
-                        static=True)
+                rec.log(paths.joint(j, k), rr.SeriesLines(colors=[col], names=[f"{j} {k}"],
+                                                         widths=[1.5]), static=True)
                 rec.log(paths.joint(j, f"{k}/predicted"),
-                        rr.SeriesPoints(colors=[STATUS_COLOUR["predicted"]],
+                        rr.SeriesPoints(colors=[lighter(col, 0.45)],
                                         names=[f"{j} {k} (predicted)"], marker_sizes=[2.5]),
                         static=True)
-                shade = col if j == "joint1" else _lighter(col)
+                shade = col if j == "joint1" else lighter(col)
                 rec.log(paths.error(j, k), rr.SeriesLines(colors=[shade], names=[f"{j} error {k}"]),
                         static=True)
             rec.log(paths.error("tip_mm", k), rr.SeriesLines(colors=[col], names=[f"tip mm {k}"]),
                     static=True)
             for m in self.manifest.markers:
+                # Coloured by pipeline; the marker is its level's offset and its name.
                 rec.log(paths.status(k, m.name),
-                        rr.SeriesPoints(colors=[MARKER_COLOUR[m.role]], names=[f"{m.name} {k}"],
-                                        marker_sizes=[3.0]), static=True)
+                        rr.SeriesPoints(colors=[col], names=[f"{m.name} {k}"],
+                                        marker_sizes=[2.5]), static=True)
 
     # -- per frame --------------------------------------------------------------
     def log_frame(self, frame: Frame, estimates: Sequence[FrameEstimate], encoder=None) -> None:
@@ -196,15 +200,14 @@ class ReplayLogger:
             in_view = encoder_visibility(enc[None], self.manifest.link_lengths_mm, self.camera,
                                          self.plane)[0]
         for key, est in zip(self.keys, estimates, strict=True):
-            self._log_pipeline(key, est, enc if self.encoder_live else None)
+            self._log_pipeline(key, est, enc if self.encoder_live else None, frame)
             for text in est.events:
                 level = "WARN" if ("lost" in text or "skipped" in text) else "INFO"
-                rec.log(paths.events(key), rr.TextLog(f"frame {frame.index}: {text}", level=level))
+                rec.log(paths.events(key), rr.TextLog(self._who(key) + text, level=level))
             if est.status != "measured":
                 self._log_gap(key, est, in_view)
         if not frame.ok:
-            rec.log(paths.EVENTS, rr.TextLog(f"frame {frame.index} skipped: {frame.error}",
-                                             level="ERROR"))
+            rec.log(paths.EVENTS, rr.TextLog(f"frame skipped: {frame.error}", level="ERROR"))
 
     # -- the undistorted frame, on a worker thread ----------------------------
     def _undistort_async(self, frame: Frame) -> None:
@@ -241,7 +244,8 @@ class ReplayLogger:
                 continue
             xy = self.camera.pixel_to_normalized(np.array([me.uv for me in ms]))
             uv = xy @ P[:2, :2].T + P[:2, 2]
-            self.rec.log(path, rr.Points2D(uv, colors=[STATUS_COLOUR[me.status] for me in ms],
+            i = self.keys.index(key)
+            self.rec.log(path, rr.Points2D(uv, colors=[status_colour(i, me.status) for me in ms],
                                            labels=[me.name for me in ms], radii=[4.0]))
 
     def flush_series(self) -> None:
@@ -268,8 +272,9 @@ class ReplayLogger:
         self.close()
 
     def _log_gap(self, key: str, est: FrameEstimate, in_view) -> None:
-        """One line per frame where a joint is not measured: each such joint's cause, and each
-        missing marker's reason (``frame 11: joint 2 none (outside view); tip lost: ...``)."""
+        """One line per frame where a joint is not measured, the markers at fault first:
+        ``tip lost: outside-view: ...; encoders put tip outside the view -> joint 2 none
+        (outside view)`` (the frame is the table's own column)."""
         by_role = {m.role: m.name for m in self.manifest.markers}
         roles = [m.role for m in self.manifest.markers]
         parts = []
@@ -288,9 +293,13 @@ class ReplayLogger:
         if in_view is not None and not np.all(in_view):
             names = [m.name for m, v in zip(self.manifest.markers, in_view, strict=True) if not v]
             missing.append(f"encoders put {', '.join(names)} outside the view")
-        self.rec.log(paths.gap_events(key),
-                     rr.TextLog(f"frame {est.index}: {', '.join(parts)}; " + "; ".join(missing),
-                                level="WARN"))
+        text = "; ".join(missing) + " -> " + ", ".join(parts) if missing else ", ".join(parts)
+        self.rec.log(paths.events(key), rr.TextLog(self._who(key) + text, level="WARN"))
+
+    def _who(self, key: str) -> str:
+        """``[paper-kf] `` before an event when several pipelines share the events view (its
+        entity path column is cut off by the text); nothing for one pipeline."""
+        return f"[{key}] " if len(self.keys) > 1 else ""
 
     def _log_encoder(self, enc: np.ndarray) -> None:
         rec = self.rec
@@ -299,21 +308,65 @@ class ReplayLogger:
         if not np.isfinite(enc).all():
             rec.log(paths.WORLD_ENCODER_ARM, rr.Clear(recursive=False))
             if self.camera is not None:
-                rec.log(paths.CAMERA_ENCODER, rr.Clear(recursive=False))
+                for path in (paths.CAMERA_ENCODER, paths.CAMERA_ENCODER_LABELS,
+                             paths.CAMERA_ENCODER_OFF):
+                    rec.log(path, rr.Clear(recursive=False))
             return
         elbow, tip = forward_kinematics(enc[0], enc[1], self.manifest.link_lengths_mm)
         arm = np.array([[0, 0, 0], [*elbow, 0], [*tip, 0]], dtype=np.float64)
         rec.log(paths.WORLD_ENCODER_ARM, rr.LineStrips3D([arm], colors=[ENCODER_COLOUR], radii=[3.0],
-                                                         labels=["encoder"], show_labels=False))
+                                                         labels=["encoders"], show_labels=True))
         if self.camera is not None and self.plane is not None:
-            uv = self.plane.world_to_pixel(self.camera, arm[:, :2])
-            rec.log(paths.CAMERA_ENCODER, rr.Points2D(
-                uv, radii=[2.5], colors=[ENCODER_COLOUR],
-                labels=[f"{m.name} (encoder)" for m in self.manifest.markers], show_labels=False))
+            self._log_encoder_markers(self.plane.world_to_pixel(self.camera, arm[:, :2]))
 
-    def _log_pipeline(self, key: str, est: FrameEstimate, enc: np.ndarray) -> None:
+    def _log_encoder_markers(self, uv: np.ndarray) -> None:
+        """Where the encoders put each marker, as labelled rings; one off the image is an
+        arrow at the image's edge pointing where it is."""
+        rings, centres, labels, arrows = [], [], [], []
+        size = self._image_size
+        for m, p in zip(self.manifest.markers, uv, strict=True):
+            off = edge_pointer(p, size) if size is not None else None
+            if off is not None:
+                arrows.append((off, f"{m.name} (encoders): off the image"))
+            elif np.isfinite(p).all():
+                rings.append(ring(p, 14.0))
+                # The label above the ring: the marker's own label sits at the marker, and a
+                # good estimate puts the two in the same place.
+                centres.append(p - [0.0, 30.0])
+                labels.append(f"{m.name} (encoders)")
         rec = self.rec
-        pts, cols, labels = [], [], []
+        if rings:
+            rec.log(paths.CAMERA_ENCODER, rr.LineStrips2D(rings, colors=[ENCODER_COLOUR],
+                                                          radii=[1.2]))
+            rec.log(paths.CAMERA_ENCODER_LABELS, rr.Points2D(
+                np.array(centres), radii=[1.5], colors=[ENCODER_COLOUR], labels=labels,
+                show_labels=True))
+        else:
+            rec.log(paths.CAMERA_ENCODER, rr.Clear(recursive=False))
+            rec.log(paths.CAMERA_ENCODER_LABELS, rr.Clear(recursive=False))
+        if arrows:
+            rec.log(paths.CAMERA_ENCODER_OFF, rr.Arrows2D(
+                origins=[a[0][0] for a in arrows], vectors=[a[0][1] for a in arrows],
+                colors=[ENCODER_COLOUR], radii=[2.0], labels=[a[1] for a in arrows],
+                show_labels=True))
+            self._shown.add(paths.CAMERA_ENCODER_OFF)
+        elif paths.CAMERA_ENCODER_OFF in self._shown:
+            rec.log(paths.CAMERA_ENCODER_OFF, rr.Clear(recursive=False))
+            self._shown.discard(paths.CAMERA_ENCODER_OFF)
+
+    def _log_pipeline(self, key: str, est: FrameEstimate, enc: np.ndarray | None,
+                      frame: Frame | None = None) -> None:
+        """One pipeline's camera overlays (in its own colour), world arm and series.
+
+        A measured marker is a dot in the pipeline's colour, a predicted one a
+        lighter dot with its prediction's region, a lost one a faded ring where
+        it was last seen, labelled with why it is lost.
+        """
+        rec = self.rec
+        i = self.keys.index(key)
+        col = pipeline_colour(i)
+        pts, cols, labels, radii = [], [], [], []
+        lost_rings, lost_at, lost_labels = [], [], []
         for m in self.manifest.markers:
             me = est.markers.get(m.name)
             hist = self.history[(key, m.name)]
@@ -321,34 +374,91 @@ class ReplayLogger:
                 continue
             if me.status != "lost" and np.all(np.isfinite(me.uv)):
                 pts.append(me.uv)
-                cols.append(STATUS_COLOUR[me.status])
-                labels.append(f"{m.name} {me.status}")
+                cols.append(status_colour(i, me.status))
+                radii.append(6.0 if me.status == "measured" else 4.5)
+                labels.append(m.name if me.status == "measured" else f"{m.name} (predicted)")
                 hist.append(me.uv.copy())
+                self._last_uv[(key, m.name)] = me.uv.copy()
             else:
                 hist.clear()
+                last = self._last_uv.get((key, m.name))
+                if last is not None:
+                    lost_rings.append(ring(last, 10.0))
+                    lost_at.append(last)
+                    lost_labels.append(f"{m.name} lost: {short_reason(me.reason, 28) or 'not found'}")
             path = paths.camera(key, f"tracks/{m.name}")
             if len(hist) >= 2:
-                rec.log(path, rr.LineStrips2D([np.array(hist)], colors=[MARKER_COLOUR[m.role]],
+                rec.log(path, rr.LineStrips2D([np.array(hist)], colors=[lighter(col, 0.25)],
                                               radii=[1.0]))
             else:
                 rec.log(path, rr.Clear(recursive=False))
             outline = None if est.joints is None else est.joints.outlines.get(m.name)
             self._log_uncertainty(key, m.name, me, outline)
             self._log_particles(key, m.name, me)
+            if self.masks:
+                self._log_mask(key, m, me, frame)
         if pts:
             rec.log(paths.camera(key, "markers"),
-                    rr.Points2D(np.array(pts), colors=cols, labels=labels, radii=[6.0]))
+                    rr.Points2D(np.array(pts), colors=cols, labels=labels, radii=radii,
+                                show_labels=True))
         else:
             rec.log(paths.camera(key, "markers"), rr.Clear(recursive=False))
+        lost_path = paths.camera(key, "lost")
+        if lost_rings:
+            rec.log(lost_path, rr.LineStrips2D(lost_rings, colors=[status_colour(i, "lost")],
+                                               radii=[1.0]))
+            rec.log(f"{lost_path}/why", rr.Points2D(np.array(lost_at), radii=[1.0],
+                                                    colors=[status_colour(i, "lost")],
+                                                    labels=lost_labels, show_labels=True))
+            self._shown.add(lost_path)
+        elif lost_path in self._shown:
+            rec.log(lost_path, rr.Clear(recursive=True))
+            self._shown.discard(lost_path)
         cand = [me.observation.candidates for me in est.markers.values()
                 if me.observation is not None and len(me.observation.candidates)]
         if cand:
             rec.log(paths.camera(key, "candidates"),
-                    rr.Points2D(np.concatenate(cand), colors=[(200, 200, 200)], radii=[3.0]))
+                    rr.Points2D(np.concatenate(cand), colors=[CANDIDATE_COLOUR], radii=[2.5]))
         else:
             rec.log(paths.camera(key, "candidates"), rr.Clear(recursive=False))
         self._log_world(key, est)
         self._log_series(key, est, enc)
+
+    def _log_mask(self, key: str, marker, me, frame: Frame | None) -> None:
+        """The outline of the marker's HSV mask in the window it was searched, while it is
+        not measured (`masks`): what the colour test took there."""
+        from ..detectors.colour import hsv_mask, to_hsv
+
+        path = paths.camera(key, f"mask/{marker.name}")
+        centre = None
+        if me.prior is not None and np.all(np.isfinite(me.prior.uv)):
+            centre = me.prior.uv
+        elif (key, marker.name) in self._last_uv:
+            centre = self._last_uv[(key, marker.name)]
+        if me.status == "measured" or frame is None or not frame.ok or centre is None:
+            if path in self._shown:
+                self.rec.log(path, rr.Clear(recursive=True))
+                self._shown.discard(path)
+            return
+        h, w = frame.image.shape[:2]
+        r = int(0.08 * max(w, h))
+        x0, y0 = max(0, int(centre[0]) - r), max(0, int(centre[1]) - r)
+        x1, y1 = min(w, int(centre[0]) + r + 1), min(h, int(centre[1]) + r + 1)
+        if x1 <= x0 or y1 <= y0:
+            return
+        mask = hsv_mask(to_hsv(frame.image[y0:y1, x0:x1]), marker.hsv_ranges)
+        contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        strips = [c.reshape(-1, 2).astype(np.float64) + [x0, y0] for c in contours if len(c) > 2]
+        box = np.array([[x0, y0], [x1 - 1, y0], [x1 - 1, y1 - 1], [x0, y1 - 1], [x0, y0]], float)
+        self.rec.log(path, rr.LineStrips2D(
+            [np.vstack([s_, s_[:1]]) for s_ in strips] + [box],
+            colors=[MARKER_COLOUR[marker.role]] * len(strips) + [(255, 255, 255, 90)],
+            radii=[0.8] * len(strips) + [0.6]))
+        # The label at the window's corner, away from the marker's own label.
+        self.rec.log(f"{path}/label", rr.Points2D(
+            [[x0, y0]], radii=[0.5], colors=[(255, 255, 255, 90)],
+            labels=[f"{marker.name} colour mask: {len(strips)} blob(s)"], show_labels=True))
+        self._shown.add(path)
 
     def _log_uncertainty(self, key, name, me, outline=None) -> None:
         """The prediction's 2-sigma region: a joint-space tracker's, mapped through the lens,
@@ -357,8 +467,8 @@ class ReplayLogger:
         shown = (key, name) in self._ellipse_shown
         if outline is not None and len(outline) >= 2 and np.ptp(outline, axis=0).max() <= max(
                 self._frame_wh):
-            self.rec.log(path, rr.LineStrips2D([np.asarray(outline)],
-                                               colors=[STATUS_COLOUR["predicted"]],
+            col = lighter(pipeline_colour(self.keys.index(key)), 0.45)
+            self.rec.log(path, rr.LineStrips2D([np.asarray(outline)], colors=[col],
                                                labels=[f"{name} prior 2-sigma"], show_labels=False))
             self._ellipse_shown.add((key, name))
             return
@@ -367,7 +477,8 @@ class ReplayLogger:
             if ell is not None and np.ptp(ell, axis=0).max() > max(self._frame_wh):
                 ell = None  # wider than the frame: it would say nothing, only clutter
             if ell is not None:
-                self.rec.log(path, rr.LineStrips2D([ell], colors=[STATUS_COLOUR["predicted"]],
+                col = lighter(pipeline_colour(self.keys.index(key)), 0.45)
+                self.rec.log(path, rr.LineStrips2D([ell], colors=[col],
                                                    labels=[f"{name} 2-sigma"], show_labels=False))
                 self._ellipse_shown.add((key, name))
                 return
@@ -383,7 +494,7 @@ class ReplayLogger:
             w = obs.extra.get("weights")
             w = np.ones(len(parts)) if w is None else np.asarray(w, dtype=np.float64)
             peak = np.nanmax(w) if np.isfinite(w).any() and np.nanmax(w) > 0 else 1.0
-            self.rec.log(path, rr.Points2D(np.asarray(parts), colors=_weight_colours(w / peak),
+            self.rec.log(path, rr.Points2D(np.asarray(parts), colors=weight_colours(w / peak),
                                            radii=[1.5]))
             self._particles_shown.add((key, name))
         elif (key, name) in self._particles_shown:
@@ -391,21 +502,25 @@ class ReplayLogger:
             self._particles_shown.discard((key, name))
 
     def _log_world(self, key: str, est: FrameEstimate) -> None:
-        """The estimated arm: link 1 wherever joint 1 has a value, link 2 where joint 2 has."""
+        """The estimated arm: link 1 wherever joint 1 has a value, link 2 where joint 2 has;
+        thick in the pipeline's colour when measured, thin and lighter while it coasts."""
         rec = self.rec
         i = self.keys.index(key)
-        col = PIPELINE_COLOURS[i % len(PIPELINE_COLOURS)]
         order = [m.name for m in self.manifest.markers]
         base = est.markers[order[0]].world if order[0] in est.markers else np.full(2, np.nan)
         n = 3 if est.status_joint2 != "none" else (2 if est.status_joint1 != "none" else 0)
         pts = [est.markers[name].world - base for name in order[:n] if name in est.markers]
         if n and len(pts) == n and np.all(np.isfinite(pts)):
             arm = np.concatenate([np.array(pts), np.zeros((n, 1))], axis=1)
-            rec.log(paths.world(key, "arm"), rr.LineStrips3D([arm], colors=[col], radii=[2.5],
-                                                             labels=[key], show_labels=False))
+            measured = est.status == "measured"
+            col = pipeline_colour(i) if measured else lighter(pipeline_colour(i), 0.45)
+            label = key if measured else f"{key} (predicted)"
+            rec.log(paths.world(key, "arm"), rr.LineStrips3D([arm], colors=[col],
+                                                             radii=[3.0 if measured else 1.5],
+                                                             labels=[label], show_labels=True))
             rec.log(paths.world(key, "markers"),
                     rr.Points3D(arm, colors=[MARKER_COLOUR[m.role] for m in self.manifest.markers[:n]],
-                                radii=[12.5]))
+                                radii=[12.5 if measured else 7.0]))
         else:
             rec.log(paths.world(key, "arm"), rr.Clear(recursive=False))
             rec.log(paths.world(key, "markers"), rr.Clear(recursive=False))
@@ -416,7 +531,7 @@ class ReplayLogger:
         if cov is None and key not in self._band_styled:
             return
         if key not in self._band_styled:
-            col = _lighter(PIPELINE_COLOURS[self.keys.index(key) % len(PIPELINE_COLOURS)], 0.35)
+            col = lighter(pipeline_colour(self.keys.index(key)), 0.35)
             for j in paths.JOINT_NAMES:
                 for side, sign in (("hi", "+"), ("lo", "-")):
                     self.rec.log(paths.band(j, key, side),

@@ -2,8 +2,13 @@
 
     camera/image                      raw frame (JPEG bytes passed through)
     camera/circle                     the fisheye's valid image circle (static)
-    camera/encoder                    where the encoders put the markers, projected
-    camera/<pipeline>/markers         each marker's position, coloured by status
+    camera/encoder                    where the encoders put the markers: rings
+    camera/encoder/labels             ... their names
+    camera/encoder/off                ... an arrow at the image's edge for one off the image
+    camera/<pipeline>/markers         each marker's position, in the pipeline's colour
+    camera/<pipeline>/lost            a lost marker: a ring where it was last seen
+    camera/<pipeline>/lost/why        ... labelled with why it is lost
+    camera/<pipeline>/mask/<m>        with --masks: its HSV mask's outline where it was searched
     camera/<pipeline>/candidates      every candidate the detector saw
     camera/<pipeline>/tracks/<m>      recent track history
     camera/<pipeline>/uncertainty/<m> prediction ellipse while coasting; for a joint-space
@@ -22,14 +27,16 @@
     errors/tip_mm/<pipeline>          tip position error, mm
     status/<pipeline>/<m>             2 measured, 1 predicted, 0 lost (offset per marker)
     events                            text log: frames skipped
-    events/<pipeline>                 marker lost, coasting, found again
-    events/<pipeline>/gaps            each frame without a measurement: its cause
+    events/<pipeline>                 marker lost, coasting, found again; each frame without a
+                                      measurement, its markers' reasons and the joints' causes
 """
 
 CAMERA = "camera"
 CAMERA_IMAGE = "camera/image"
 CAMERA_CIRCLE = "camera/circle"
 CAMERA_ENCODER = "camera/encoder"
+CAMERA_ENCODER_LABELS = "camera/encoder/labels"
+CAMERA_ENCODER_OFF = "camera/encoder/off"
 UNDISTORTED = "undistorted"
 UNDISTORTED_IMAGE = "undistorted/image"
 WORLD = "world"
@@ -75,10 +82,6 @@ def status(pipeline: str, marker: str) -> str:
 
 def events(pipeline: str) -> str:
     return f"events/{pipeline}"
-
-
-def gap_events(pipeline: str) -> str:
-    return f"events/{pipeline}/gaps"
 
 
 def status_offset(marker_index: int, pipeline_index: int) -> float:
