@@ -326,7 +326,9 @@ def calibrate_intrinsics(views, model: str, image_size, *, keep_outliers: bool =
                 # cv2.fisheye starts every view's pose from an undistorted homography; a
                 # view near the edge of a very wide lens can defeat it ("Cannot compute the
                 # initial pose for input array N"). Leave that view out and fit the rest.
-                text = (getattr(e, "err", None) or str(e)).strip()
+                # OpenCV sets `err` on the cv2.error class, not on the error raised: an error
+                # built in Python would carry the last real one's text. str(e) is this error's.
+                text = str(e).strip().splitlines()[-1] if str(e).strip() else "no message"
                 m = re.search(r"input array (\d+)", text)
                 if m is None or int(m.group(1)) >= len(sel) or used.sum() - 1 < min_views:
                     raise ValueError(f"the {model} calibration failed ({text}); check "
