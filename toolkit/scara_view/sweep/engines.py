@@ -9,9 +9,9 @@ Ctrl-C abandons those too. Either way the results hold only finished runs, so
 ``--resume`` completes the sweep with every run once.
 
 ``LocalEngine`` -- ``concurrent.futures.ProcessPoolExecutor`` with ``jobs``
-worker processes (started with ``spawn``: a worker imports scara_view afresh,
-nothing is inherited mid-flight from the parent), each with OpenCV held to one
-thread so that ``jobs`` processes share the cores instead of fighting over them.
+worker processes (forked while the sweep runs no other thread, else spawned:
+`_start_method`), each with OpenCV held to one thread so that ``jobs``
+processes share the cores instead of fighting over them.
 
 ``DaskEngine`` -- an existing ``distributed`` scheduler (``tcp://HOST:PORT``):
 ``client.submit(..., retries=1, pure=False)`` and ``as_completed``. Workers
@@ -43,6 +43,22 @@ def _failed_row(run: Run, error: str, attempts: int) -> dict:
             "grid": run.grid_text, "error": error, "attempts": attempts, "wall_s": None}
 
 
+def _start_method() -> str:
+    """``fork`` where it is safe, else ``spawn``.
+
+    A forked worker starts at once, with everything the sweep already imported
+    (a spawned one imports scara_view, OpenCV, Rerun and SciPy again: over a
+    second, which is most of a short run). Forking is safe while this process
+    runs no other thread (no lock can be held by a thread the child would not
+    have); otherwise, and where fork does not exist, workers are spawned.
+    """
+    import threading
+
+    if "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1:
+        return "fork"
+    return "spawn"
+
+
 def _worker_init(single_thread: bool) -> None:
     # Ctrl-C reaches the whole process group; the parent decides what stops.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -68,7 +84,7 @@ class LocalEngine:
         return f"{self.jobs} local worker process(es)"
 
     def _pool(self) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(self.jobs, mp_context=multiprocessing.get_context("spawn"),
+        return ProcessPoolExecutor(self.jobs, mp_context=multiprocessing.get_context(_start_method()),
                                    initializer=_worker_init, initargs=(self.jobs > 1,))
 
     def run(self, runs: Sequence[Run], on_row: OnRow, should_stop: StopFn,
