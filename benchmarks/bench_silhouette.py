@@ -26,7 +26,7 @@ import argparse
 
 import numpy as np
 
-from scara_view.detectors import contour
+from scara_view.detectors import candidates, contour
 from scara_view.detectors.colour import to_hsv
 from scara_view.detectors.synthetic import GREEN_BGR, LensSphere, render_frame
 from scara_view.simulate.rig import camera_model
@@ -51,17 +51,18 @@ def measure(img, cam, truth, mode, size):
         strict, _ = contour.find_candidates(hsv, GREEN, (x0, y0), camera=cam, min_circularity=0.7,
                                             **kw)
     else:  # before: image roundness, circle then the cone through its points
-        saved = contour.lens_limb, contour.rough_cone, contour.motion_smear
-        contour.lens_limb = lambda *a, **k: None
-        contour.rough_cone = lambda *a, **k: None
-        contour.motion_smear = lambda *a, **k: None
+        # The steps live in detectors/candidates.py: turn them off where they are looked up.
+        saved = candidates.lens_limb, candidates.rough_cone, candidates.motion_smear
+        candidates.lens_limb = lambda *a, **k: None
+        candidates.rough_cone = lambda *a, **k: None
+        candidates.motion_smear = lambda *a, **k: None
         try:
             cands, _ = contour.find_candidates(hsv, GREEN, (x0, y0), camera=cam,
                                                min_circularity=0.3, **kw)
             strict, _ = contour.find_candidates(hsv, GREEN, (x0, y0), camera=cam,
                                                 min_circularity=0.7, **kw)
         finally:
-            contour.lens_limb, contour.rough_cone, contour.motion_smear = saved
+            candidates.lens_limb, candidates.rough_cone, candidates.motion_smear = saved
     err = np.hypot(*(cands[0].uv - truth)) if cands else np.nan
     return err, not strict
 

@@ -5,6 +5,13 @@ Modules, one concept each:
 * `base` -- the `Detector` interface, `MarkerObservation`, `SearchHint`, miss reasons.
 * `colour` -- HSV masks, the Eq. 17 colour likelihood, search windows.
 * `circle` -- circle fits and sub-pixel limb points (sub-pixel centres of spheres).
+* `silhouette` -- a sphere's outline as a lens draws it (the tangent cone), fitted.
+* `sizes` -- the apparent diameters a detector accepts per marker.
+* `shape` -- circularity of a blob, on the image or on the tangent plane; outline centres.
+* `limb` -- a sphere's centre from the colours at its limb (circle, ellipse or silhouette).
+* `smear` -- a sphere smeared by motion: seen by its edge, measured at mid-exposure.
+* `candidates` -- a colour blob measured as a candidate: mask, regrowth, size, shape, centre.
+* `search` -- search windows, coarse-to-fine for large ones.
 * `contour` -- ``contour``: the paper's mask + contour measurement, limb-fit centres.
 * `hsv_particle` -- ``hsv-particle``: the paper's HSV particle filter on the raw frame.
 * `blob` -- ``blob``: scikit-image LoG / DoG / DoH on the colour likelihood.

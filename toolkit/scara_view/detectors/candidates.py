@@ -1,0 +1,276 @@
+"""A colour blob measured as a marker candidate: mask, regrowth, size and shape tests, centre.
+
+`find_candidates` is the contour detector's measurement of one window for one
+colour (its tests are in the module docstring of `contour`); `observation`
+turns the candidates into a `MarkerObservation`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .base import (
+    NO_COLOUR,
+    REJECTED_SHAPE,
+    REJECTED_SIZE,
+    MarkerObservation,
+)
+from .colour import hsv_mask, hysteresis_mask
+from .limb import lens_limb, not_a_circle, refine_limb
+from .shape import circularity, contour_centre, lens_circularity
+from .silhouette import rough_cone
+from .smear import edge_is_smeared, motion_smear, refine_blurred
+
+RUN_ON_RETRY = (0.9, 0.6)
+@dataclass
+class Candidate:
+    """A blob that passed the colour test, measured."""
+
+    uv: np.ndarray
+    radius: float
+    area: float
+    circularity: float
+    score: float
+
+
+def clean_mask(mask: np.ndarray, open_px: int = 3, close_px: int = 5) -> np.ndarray:
+    """Morphological opening then closing with elliptical kernels (sizes in pixels)."""
+    if open_px >= 2:
+        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (open_px, open_px))
+        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, k)
+    if close_px >= 2:
+        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_px, close_px))
+        mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, k)
+    return mask
+
+
+def _grow_blob(hsv: np.ndarray, contour: np.ndarray, hsv_ranges, grow, open_px, close_px):
+    """Regrow one blob with `colour.hysteresis_mask` in its padded bounding box.
+
+    Returns the grown blob's outer contour (window coordinates), or the
+    input contour when growing finds nothing better, and whether the grown
+    blob *runs on*: reaches an edge of the padded box that lies inside the
+    window. A sphere's shaded underside ends within a few pixels of its
+    lit part; a blob that grows to the box's edge is a patch of a larger
+    surface of the marker's colour (a green carpet, a circuit board, a leaf).
+    """
+    x, y, w, h = cv2.boundingRect(contour)
+    pad = int(max(3, 0.35 * max(w, h)))
+    H, W = hsv.shape[:2]
+    x0, y0 = max(0, x - pad), max(0, y - pad)
+    x1, y1 = min(W, x + w + pad), min(H, y + h + pad)
+    sub = hsv[y0:y1, x0:x1]
+    seed = np.zeros(sub.shape[:2], np.uint8)
+    cv2.drawContours(seed, [contour - np.array([x0, y0])], -1, 255, thickness=cv2.FILLED)
+    grown = clean_mask(hysteresis_mask(sub, hsv_ranges, *grow, strong=seed), open_px, close_px)
+    cs, _ = cv2.findContours(grown, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not cs:
+        return contour, False
+    best = max(cs, key=cv2.contourArea)
+    bx, by, bw, bh = cv2.boundingRect(best)
+    runs_on = ((x0 > 0 and bx == 0) or (y0 > 0 and by == 0)
+               or (x1 < W and bx + bw >= x1 - x0) or (y1 < H and by + bh >= y1 - y0))
+    return best + np.array([x0, y0], dtype=best.dtype), runs_on
+
+
+def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
+                    diameter_px=(14.0, 100.0), min_area: float | None = None,
+                    min_circularity: float = 0.7, centre: str = "limb",
+                    grow=(0.7, 0.3), open_px: int = 3, close_px: int = 5,
+                    image: np.ndarray | None = None,
+                    interior_edges=(False, False, False, False),
+                    camera=None) -> tuple[list[Candidate], str]:
+    """Find and measure the marker-like blobs of one colour in an HSV window.
+
+    Steps: `colour.hsv_mask`, `clean_mask`, external contours; each blob that
+    is not too small is regrown into its shaded parts (`colour.hysteresis_mask`,
+    in its own bounding box only, so a full frame costs no more than the plain
+    mask), filled, tested for size and circularity and given a centre.
+
+    Parameters
+    ----------
+    hsv : (H, W, 3) uint8 ndarray
+        HSV of the search window.
+    hsv_ranges : array_like, (R, 2, 3)
+        The marker's HSV boxes.
+    offset : (2,) array_like
+        ``(u, v)`` of the window's top-left pixel in the raw image.
+    diameter_px : (float, float)
+        Accepted diameters of the fitted circle.
+    min_area : float, optional
+        Smallest blob area in px^2; default half the area of the smallest disc.
+    min_circularity : float
+        See `circularity`.
+    centre : str
+        One of `CENTRE_METHODS`; ``limb`` needs `image`.
+    grow : (float, float) or None
+        S and V factors of the hysteresis regrowth; None keeps the plain mask.
+    open_px, close_px : int
+        Kernel sizes of `clean_mask`.
+    image : (H, W, 3) ndarray, optional
+        The raw frame the window was cut from (for ``centre='limb'``).
+    interior_edges : 4 bools
+        Window edges (left, top, right, bottom) inside the image
+        (`Window.interior_edges`): a blob touching one continues outside the
+        window, so it is not measured (its centre would be cut off).
+    camera : CameraModel, optional
+        Judge roundness on the tangent plane of the blob's ray, and for
+        ``limb`` fit the sphere's silhouette through the lens
+        (`lens_limb`); without one, both are done in the image.
+
+    Returns
+    -------
+    candidates : list of Candidate
+        Best score first, in raw-image pixels.
+    reason : str
+        Empty when there are candidates, else the miss reason with detail.
+    """
+    dmin, dmax = diameter_px
+    if min_area is None:
+        min_area = 0.5 * np.pi * (dmin / 2) ** 2
+    max_area = 1.2 * np.pi * (dmax / 2) ** 2
+    raw = hsv_mask(hsv, hsv_ranges)
+    n_raw = cv2.countNonZero(raw)
+    if n_raw == 0:
+        return [], f"{NO_COLOUR}: no pixel passed the HSV test"
+    mask = clean_mask(raw, open_px, close_px)
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not contours:
+        return [], (f"{REJECTED_SIZE}: only speckle ({n_raw} px) passed the HSV test, "
+                    f"removed by the {open_px} px opening")
+    off = np.asarray(offset, dtype=np.float64)
+    out: list[Candidate] = []
+    small = large = 0
+    largest = 0.0
+    smallest_d, biggest_d = np.inf, 0.0
+    shape_rejects: list[float] = []
+    cut = 0
+    H, W = mask.shape[:2]
+    runs_on = 0
+    for c in contours:
+        if grow is not None and cv2.contourArea(c) >= 0.25 * min_area:
+            g, on = _grow_blob(hsv, c, hsv_ranges, grow, open_px, close_px)
+            if on:  # touching something darker of its hue? grow less before giving up
+                g, on = _grow_blob(hsv, c, hsv_ranges, RUN_ON_RETRY, open_px, close_px)
+            if on:
+                runs_on += 1
+                continue
+            c = g
+        if any(interior_edges):
+            x, y, w, h = cv2.boundingRect(c)
+            if ((interior_edges[0] and x == 0) or (interior_edges[1] and y == 0)
+                    or (interior_edges[2] and x + w >= W) or (interior_edges[3] and y + h >= H)):
+                cut += 1
+                continue
+        area = cv2.contourArea(c) + 0.5 * cv2.arcLength(c, True)  # pixel-count area
+        largest = max(largest, area)
+        if area < min_area:
+            small += 1
+            continue
+        if area > max_area:
+            large += 1
+            continue
+        cone = None
+        if camera is not None:
+            cone = rough_cone(camera, c.reshape(-1, 2).astype(np.float64) + off)
+        circ = (circularity(c, area) if cone is None
+                else lens_circularity(camera, c.reshape(-1, 2).astype(np.float64) + off, cone[0]))
+        if circ < min_circularity:
+            shape_rejects.append(circ)
+            continue
+        # The limb fit needs a start within a pixel or two: fitEllipse is cheap.
+        uv, r = contour_centre(c, "ellipse" if centre == "limb" else centre)
+        uv = uv + off
+        if centre == "limb" and image is not None:
+            fit = None
+            if cone is not None and not_a_circle(camera, *cone):
+                fit = lens_limb(image, camera, *cone)
+            if fit is not None:
+                uv, r = fit["uv"], fit["radius_px"]
+            else:
+                smear = motion_smear(c.reshape(-1, 2).astype(np.float64) + off)
+                if smear is not None and not edge_is_smeared(image, *smear):
+                    smear = None  # elongated but sharp: an ellipse (off a pinhole's axis)
+                if smear is not None:
+                    uv, r = refine_blurred(image, *smear, camera=camera)
+                else:
+                    uv, r, _ = refine_limb(image, uv, r, camera=camera)
+        d = 2 * r
+        if d < dmin:
+            small += 1
+            smallest_d = min(smallest_d, d)
+            continue
+        if d > dmax:
+            large += 1
+            biggest_d = max(biggest_d, d)
+            continue
+        fill = min(1.0, area / (np.pi * r * r))
+        out.append(Candidate(uv, r, area, circ, float(np.clip(circ * fill, 0, 1))))
+    if out:
+        out.sort(key=lambda c: -c.score)
+        return out, ""
+    n = len(contours)
+    if runs_on and runs_on + cut >= n - small:
+        return [], (f"{REJECTED_SHAPE}: {runs_on} blob(s) run on into more of the marker's colour "
+                    "(a surface of that colour, not a sphere)")
+    if cut == n:
+        return [], (f"{REJECTED_SIZE}: {cut} blob(s) run past the search window's edge "
+                    "(larger than a marker, or off the hint)")
+    if shape_rejects:
+        return [], (f"{REJECTED_SHAPE}: {len(shape_rejects)} of {n} blob(s) of the right size, "
+                    f"best circularity {max(shape_rejects):.2f} < {min_circularity:.2f}")
+    if large and not small:
+        detail = (f"largest diameter {biggest_d:.0f} px > {dmax:.0f}" if biggest_d > 0
+                  else f"largest {largest:.0f} px^2 > {max_area:.0f}")
+        return [], f"{REJECTED_SIZE}: {n} blob(s) too large, {detail}"
+    if np.isfinite(smallest_d) and largest >= min_area:
+        detail = f"fitted diameter {smallest_d:.1f} px < {dmin:.0f}"
+    else:
+        detail = f"largest {largest:.0f} px^2 < {min_area:.0f}"
+    return [], f"{REJECTED_SIZE}: {n} blob(s) too small, {detail}"
+
+
+def observation(marker: str, candidates: Sequence[Candidate], reason: str,
+                **extra) -> MarkerObservation:
+    """A `MarkerObservation` from measured candidates (best first)."""
+    if not candidates:
+        return MarkerObservation.miss(marker, reason, **extra)
+    best = candidates[0]
+    return MarkerObservation(
+        marker=marker, found=True, uv=np.asarray(best.uv, float).copy(), score=best.score,
+        candidates=np.array([c.uv for c in candidates], float).reshape(-1, 2),
+        candidate_scores=np.array([c.score for c in candidates], float),
+        radius_px=float(best.radius),
+        extra={"candidate_radii": np.array([c.radius for c in candidates], float), **extra},
+    )
+
+
+def drop_out_of_view(cands, why, camera):
+    """Drop candidates outside the fisheye circle (folded-over image there)."""
+    if camera is None or not cands:
+        return cands, why
+    ok = camera.in_view(np.array([c.uv for c in cands]))
+    kept = [c for c, k in zip(cands, ok, strict=True) if k]
+    if not kept:
+        from .base import OUTSIDE_VIEW
+        return [], f"{OUTSIDE_VIEW}: {len(cands)} blob(s) only outside the fisheye circle"
+    return kept, why
+
+
+def within_size(cands: list[Candidate], why: str, diameter_px) -> tuple[list[Candidate], str]:
+    """Keep the candidates whose fitted diameter lies in one marker's `diameter_px`.
+
+    A search runs once per window and colour with the union of the markers'
+    ranges; each marker then keeps only the blobs of its own size.
+    """
+    lo, hi = diameter_px
+    kept = [c for c in cands if lo <= 2 * c.radius <= hi]
+    if kept or not cands:
+        return kept, why
+    d = [2 * c.radius for c in cands]
+    return [], (f"{REJECTED_SIZE}: {len(cands)} blob(s) {min(d):.0f}-{max(d):.0f} px across, "
+                f"outside its {lo:.0f}-{hi:.0f} px")

@@ -1,0 +1,134 @@
+"""Where a detector looks: the search windows of a frame, coarse-to-fine for large ones.
+
+`windowed_search` runs a detector's measurement once per (window, colour);
+`coarse_boxes` finds colour blobs on every ``step``-th pixel of a large window
+(the whole frame, at acquisition) so that each is measured at full resolution
+only around itself; `FrameCache` keeps one frame's conversions for its windows.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from .base import (
+    NO_COLOUR,
+    REJECTED_SIZE,
+    Detector,
+    MarkerObservation,
+)
+from .colour import Window, hsv_mask, search_window, to_hsv
+
+
+class FrameCache:
+    """HSV windows and masks of one frame, shared by markers that search alike."""
+
+    def __init__(self, image: np.ndarray):
+        self.image = image
+        self._hsv: dict[tuple, np.ndarray] = {}
+        self._full: np.ndarray | None = None
+
+    def coarse(self, win: Window, step: int) -> np.ndarray:
+        """`coarse_hsv` of a window, once per frame."""
+        key = ("coarse", win.x0, win.y0, win.x1, win.y1, step)
+        if key not in self._hsv:
+            self._hsv[key] = coarse_hsv(win.crop(self.image), step)
+        return self._hsv[key]
+
+    def hsv(self, win: Window) -> np.ndarray:
+        h, w = self.image.shape[:2]
+        if self._full is not None:
+            return win.crop(self._full)
+        key = (win.x0, win.y0, win.x1, win.y1)
+        if key not in self._hsv:
+            hsv = to_hsv(win.crop(self.image))
+            if win.shape == (h, w):
+                self._full = hsv
+            self._hsv[key] = hsv
+        return self._hsv[key]
+
+
+COARSE_MIN_PIXELS = 400 * 400  # windows larger than this are searched coarse-to-fine
+
+
+def coarse_hsv(bgr: np.ndarray, step: int) -> np.ndarray:
+    """HSV of every `step`-th pixel of every `step`-th row (``cv2.resize`` nearest:
+    far cheaper than a strided numpy copy)."""
+    h, w = bgr.shape[:2]
+    small = cv2.resize(bgr, (max(1, w // step), max(1, h // step)),
+                       interpolation=cv2.INTER_NEAREST)
+    return to_hsv(small)
+
+
+def coarse_boxes(hsv_small: np.ndarray, hsv_ranges, step: int, diameter_px, min_area=None
+                 ) -> tuple[list[tuple[int, int, int, int]], str]:
+    """Bounding boxes (window pixels, ``x0, y0, x1, y1``) of colour blobs, found subsampled.
+
+    `hsv_small` is `coarse_hsv` of the window; it is thresholded, and blobs
+    smaller than a quarter of the smallest marker (at that scale) are
+    speckle. About ``step^2`` times cheaper than the full-resolution mask;
+    each box is then measured at full resolution.
+
+    Returns the boxes and, when there are none, the miss reason.
+    """
+    mask = hsv_mask(hsv_small, hsv_ranges)
+    n_raw = cv2.countNonZero(mask)
+    if n_raw == 0:
+        return [], f"{NO_COLOUR}: no pixel passed the HSV test"
+    if min_area is None:
+        min_area = 0.5 * np.pi * (diameter_px[0] / 2) ** 2
+    least = max(1.0, 0.25 * min_area / (step * step))
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    boxes = []
+    for c in contours:
+        if cv2.contourArea(c) + 0.5 * cv2.arcLength(c, True) + 1 >= least:
+            x, y, w, h = cv2.boundingRect(c)
+            boxes.append((x * step, y * step, (x + w) * step, (y + h) * step))
+    if not boxes:
+        return [], (f"{REJECTED_SIZE}: only speckle ({n_raw * step * step} px) passed the "
+                    f"HSV test, no blob of {min_area:.0f} px^2")
+    return boxes, ""
+
+
+def windowed_search(det: Detector, hints, markers, search, observe) -> dict[str, MarkerObservation]:
+    """Search each requested marker in its window, once per (window, colour).
+
+    Base and elbow share a colour: when their windows coincide (both searched
+    over the whole frame, say) the search runs once and both get its result.
+
+    Parameters
+    ----------
+    det : Detector
+        With ``image_size``, ``camera``, ``diameters`` (name -> (min, max) px) and ``_spec``
+        (name -> MarkerSpec).
+    hints, markers
+        As `Detector.detect` takes them.
+    search : callable
+        ``search(window, spec) -> result``.
+    observe : callable
+        ``observe(name, result) -> MarkerObservation``.
+    """
+    done: dict[tuple, object] = {}
+    out = {}
+    for name in _requested(det, markers):
+        spec = det._spec[name]
+        win, why = search_window((hints or {}).get(name), det.image_size, det.camera,
+                                 pad=det.diameters[name][1] / 2)
+        if win is None:
+            out[name] = MarkerObservation.miss(name, why)
+            continue
+        key = (win.x0, win.y0, win.x1, win.y1, spec.hsv_array().tobytes())
+        if key not in done:
+            done[key] = search(win, spec)
+        out[name] = observe(name, done[key])
+    return out
+
+
+def _requested(det: Detector, markers):
+    known = [m.name for m in det.markers]
+    if markers is None:
+        return known
+    bad = [m for m in markers if m not in known]
+    if bad:
+        raise ValueError(f"unknown marker(s) {', '.join(bad)}; this session has {', '.join(known)}")
+    return list(markers)
