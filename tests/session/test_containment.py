@@ -112,3 +112,14 @@ def test_info_reports_a_calibration_file_outside_as_a_problem(tmp_path):
     assert res.exit_code == 1
     assert "camera.yaml: not read (outside the session folder)" in res.output
     assert "--allow-outside" in res.output
+
+
+def test_sweep_refuses_an_outside_video_and_takes_allow_outside(tmp_path):
+    out = write_video(tmp_path / "elsewhere.avi", 3)
+    root = _video_session(tmp_path, str(out))
+    args = ["sweep", str(root), "-p", "contour+none", "--out", str(tmp_path / "sw"), "-j", "1",
+            "--no-plot"]
+    r = CliRunner().invoke(cli, args)
+    assert r.exit_code == 1 and "outside the session folder" in r.output  # the run failed
+    r = CliRunner().invoke(cli, args + ["--force", "--allow-outside"])
+    assert r.exit_code == 0, r.output

@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from ..jobs import resolve_specs, stop_on_signals
-from .main import friendly_errors
+from .main import allow_outside_option, friendly_errors
 from .replay import pipeline_options
 
 
@@ -39,9 +39,10 @@ from .replay import pipeline_options
 @click.option("--save-rrd", is_flag=True,
               help="Keep a recording per run (overlays and series, no images) in OUT/rrd/.")
 @click.option("--no-plot", is_flag=True, help="Do not write OUT/sweep.png.")
+@allow_outside_option
 @friendly_errors
 def sweep(sessions, pipelines, presets, grid, frames, out, jobs, scheduler, ship, resume, force,
-          save_rrd, no_plot):
+          save_rrd, no_plot, allow_outside):
     """Replay SESSIONS through pipelines and option grids; rank the pipelines over all sessions.
 
     One run is one session x one pipeline x one point of the grid. Each run
@@ -77,12 +78,13 @@ def sweep(sessions, pipelines, presets, grid, frames, out, jobs, scheduler, ship
 
     for s in sessions:
         try:
-            n = len(Session(s))
+            n = len(Session(s, allow_outside=allow_outside))
         except SessionError as e:  # its runs fail and are reported; the others go on
             click.secho(f"warning: {e}: its runs will fail", fg="yellow", err=True)
             continue
         parse_frame_range(frames, n)  # a bad --frames fails before any run
-    runs = plan_runs(sessions, specs, [parse_grid(g) for g in grid], frames or "")
+    runs = plan_runs(sessions, specs, [parse_grid(g) for g in grid], frames or "",
+                     allow_outside=allow_outside)
     results = Results(out, resume=resume, overwrite=force)
     todo = [r for r in runs if not results.done(r.id)]
     engine = DaskEngine(scheduler, ship=ship) if scheduler else LocalEngine(jobs)

@@ -90,6 +90,9 @@ class Run:
         The pipeline as the user named it (a preset keeps its name), for tables.
     frames : str
         ``--frames`` of the sweep (empty: every frame).
+    allow_outside : bool
+        Let the session name files outside its folder (``--allow-outside``; not
+        part of the run's identity).
     """
 
     session: str
@@ -97,6 +100,7 @@ class Run:
     grid: tuple = ()
     label: str = ""
     frames: str = ""
+    allow_outside: bool = field(default=False, compare=False)
     id: str = field(init=False)
 
     def __post_init__(self):
@@ -110,7 +114,8 @@ class Run:
 
 
 def plan_runs(sessions: Sequence, specs: Sequence[PipelineSpec],
-              grid: Sequence[GridAxis] = (), frames: str = "") -> list[Run]:
+              grid: Sequence[GridAxis] = (), frames: str = "",
+              allow_outside: bool = False) -> list[Run]:
     """Every run of a sweep, sessions outermost.
 
     Raises
@@ -144,7 +149,7 @@ def plan_runs(sessions: Sequence, specs: Sequence[PipelineSpec],
     for folder in sessions:
         path = str(Path(folder).resolve())
         for s, pairs, label in variants:
-            r = Run(path, s.text(), pairs, label, frames or "")
+            r = Run(path, s.text(), pairs, label, frames or "", allow_outside)
             if r.id not in seen:
                 seen.add(r.id)
                 runs.append(r)

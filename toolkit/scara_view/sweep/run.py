@@ -77,7 +77,7 @@ def execute(run: Run, save_rrd: str | None = None, payload: bytes | None = None)
            "grid": run.grid_text, "worker": f"{socket.gethostname()}:{os.getpid()}"}
     try:
         folder = unpack_session(payload, Path(run.session).name) if payload else run.session
-        session = Session(folder)
+        session = Session(folder, allow_outside=run.allow_outside)
         spec = parse_pipeline(run.pipeline)
         rec = None
         if save_rrd is not None:
