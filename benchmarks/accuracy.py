@@ -11,30 +11,15 @@ The numbers in docs/accuracy.md come from this script.
 from __future__ import annotations
 
 import argparse
-import shutil
 
-from common import simulated_session
+from common import calibrated_copy, simulated_session
 
-from scara_view.calibration.run import calibrate_session
 from scara_view.evaluation.report import format_report, report_rows
 from scara_view.pipeline.replay import build_pipelines, replay
 from scara_view.pipeline.spec import parse_pipeline
 from scara_view.session import Session
 
 PIPELINES = ["default", "paper-kf", "paper-pf"]
-
-
-def calibrated_copy(src, tag):
-    """The session with calibration/ recovered from its own photos (truth removed)."""
-    dst = src.parent / f"{src.name}-{tag}"
-    if not (dst / "calibration" / "plane.yaml").is_file():
-        if dst.exists():
-            shutil.rmtree(dst)
-        shutil.copytree(src, dst)
-        for f in ("camera.yaml", "plane.yaml"):
-            (dst / "calibration" / f).unlink(missing_ok=True)
-        calibrate_session(Session(dst), force=True)
-    return dst
 
 
 def main():

@@ -31,8 +31,8 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+from common import calibrated_copy
 
-from scara_view.calibration.run import calibrate_session
 from scara_view.evaluation.report import format_report, report_rows
 from scara_view.pipeline.replay import build_pipelines, replay
 from scara_view.pipeline.spec import parse_pipeline
@@ -64,18 +64,6 @@ def rendered(name: str) -> Path:
     return out
 
 
-def calibrated(src: Path) -> Path:
-    dst = src.parent / f"{src.name}-calibrated"
-    if not (dst / "calibration" / "plane.yaml").is_file():
-        if dst.exists():
-            shutil.rmtree(dst)
-        shutil.copytree(src, dst)
-        for f in ("camera.yaml", "plane.yaml"):
-            (dst / "calibration" / f).unlink(missing_ok=True)
-        calibrate_session(Session(dst), force=True)
-    return dst
-
-
 def in_view_coverage(result, root: Path) -> list[str]:
     with open(root / "truth" / "frames.csv", newline="") as fh:
         truth = {int(r["frame"]): r for r in csv.DictReader(fh)}
@@ -101,7 +89,7 @@ def main():
     rows, notes = [], []
     for name in a.sessions:
         src = rendered(name)
-        root = calibrated(src)
+        root = calibrated_copy(src)
         s = Session(root)
         res = replay(s, build_pipelines(s, specs))
         rows += report_rows(res, label=name)

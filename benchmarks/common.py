@@ -47,3 +47,20 @@ def cycled_session(source: Path, n_frames: int, dest: Path) -> Path:
         lines.append(f"{name},{2.0 * i}")
     (dest / "frames.csv").write_text("\n".join(lines) + "\n")
     return dest
+
+
+def calibrated_copy(src: Path, tag: str = "calibrated") -> Path:
+    """A copy of a session with calibration/ recovered from its own photos (the truth removed),
+    made once beside it."""
+    from scara_view.calibration.run import calibrate_session
+    from scara_view.session import Session
+
+    dst = src.parent / f"{src.name}-{tag}"
+    if not (dst / "calibration" / "plane.yaml").is_file():
+        if dst.exists():
+            shutil.rmtree(dst)
+        shutil.copytree(src, dst)
+        for f in ("camera.yaml", "plane.yaml"):
+            (dst / "calibration" / f).unlink(missing_ok=True)
+        calibrate_session(Session(dst), force=True)
+    return dst
