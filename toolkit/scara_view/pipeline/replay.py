@@ -85,6 +85,11 @@ class ReplayResult:
 
 _DONE = object()
 
+#: Decode the next frame on a second thread while this one is processed. A process that
+#: shares the cores with others of its kind (a sweep's workers) turns it off: there the
+#: other processes use the second core, and two threads each only contend.
+DECODE_AHEAD = True
+
 
 def prefetch(frames: Iterator, depth: int = 2) -> Iterator:
     """Read and decode frames in a background thread, at most `depth` ahead.
@@ -167,7 +172,8 @@ def replay(session: Session, pipelines: Sequence[Pipeline], *, start: int = 0,
     encoder_rows = []
     skipped = []
     stopped = False
-    for frame in prefetch(session.frames(start, stop, step)):
+    frames = session.frames(start, stop, step)
+    for frame in (prefetch(frames) if DECODE_AHEAD else frames):
         if should_stop is not None and should_stop():
             stopped = True
             break

@@ -65,7 +65,10 @@ def _worker_init(single_thread: bool) -> None:
     if single_thread:
         import cv2
 
+        from ..pipeline import replay
+
         cv2.setNumThreads(1)
+        replay.DECODE_AHEAD = False  # the other workers have the other cores
 
 
 class LocalEngine:
