@@ -209,3 +209,40 @@ def test_an_offset_beyond_the_search_is_not_guessed():
     b = estimate_alignment(t, vision(motion, t), measured(t), log(motion, 1.6),
                            max_time_offset_s=2.0)
     assert abs(b.time_offset_s - 1.6) < 0.01
+
+
+def test_a_long_log_fitted_in_pieces_gives_the_same_estimate():
+    """Pieces (here of 60 samples, 3 s) instead of one spline: the shift still comes back.
+
+    FITPACK's smoothing spline costs far more than linear time in the samples,
+    so an hours-long log is fitted in pieces; where a time falls is the piece
+    that owns it, and the fits agree to about the encoder's resolution.
+    """
+    t, motion = rig(n=60, seed=2)
+    te, counts = encoder_samples(motion, rate_hz=20.0, offset_rad=OFFSET, time_shift_s=0.15,
+                                 rng=np.random.default_rng(0))
+    q = counts * 2 * np.pi / 2000
+    one = EncoderCurve(te, q, piece=10**6)
+    pieces = EncoderCurve(te, q, piece=60, overlap=10)
+    assert len(pieces._pieces) > 20 and len(one._pieces) == 1
+    tq = np.linspace(te[0], te[-1], 3000)
+    assert np.degrees(np.abs(wrap_angle(pieces.at(tq) - one.at(tq)))).max() < 3 * 0.18
+    for curve in (one, pieces):
+        a = estimate_alignment(t, vision(motion, t), measured(t), curve)
+        assert a.time_estimated and abs(a.time_offset_s - 0.15) < 0.01
+        np.testing.assert_allclose(a.offset_deg, [2.0, -1.5], atol=0.09)
+
+
+def test_near_fits_only_around_the_times_asked_for():
+    t, motion = rig(n=60, seed=3)
+    te, counts = encoder_samples(motion, rate_hz=20.0, rng=np.random.default_rng(0))
+    q = counts * 2 * np.pi / 2000
+    full = EncoderCurve(te, q)
+    few = t[[5, 6, 40]]
+    part = EncoderCurve(te, q, near=few, pad=1.5)
+    fitted = sum(np.count_nonzero((te >= a) & (te <= b)) for a, b, _ in part._pieces)
+    assert fitted < 0.25 * te.size  # the samples around three frames, not the whole log
+    around = np.concatenate([f + np.linspace(-1.5, 1.5, 31) for f in few])
+    np.testing.assert_allclose(part.at(around), full.at(around), rtol=0, atol=np.radians(0.54))
+    far = t[20] + np.linspace(-0.5, 0.5, 5)  # more than pad from every time asked for
+    assert np.isnan(part.at(far)).all() and np.isfinite(full.at(far)).all()

@@ -123,3 +123,17 @@ def test_no_encoders_no_estimate():
     s.encoders = None
     out = estimate(result(s, motion), OffsetRequest("auto", None), known(s, OffsetRequest()))
     assert out.estimates == [None, None] and "no encoders.csv" in out.notes[0]
+
+
+def test_a_long_trace_is_estimated_from_frames_spread_over_it():
+    from scara_view.jobs.encoder_offsets import _sample
+
+    t = np.arange(5000) * 2.0
+    q = np.zeros((5000, 2))
+    tr = trace("p", t, q)
+    s = _sample(tr, most=400)
+    assert len(s.t) == 400 and s.measured.all()
+    gaps = np.diff(s.t)
+    assert gaps.min() >= 24.0 and gaps.max() <= 26.0  # evenly over the whole trace
+    assert s.t[0] == 0.0 and s.t[-1] == t[-1]
+    assert len(_sample(tr, most=10_000).t) == 5000  # a shorter one: every frame

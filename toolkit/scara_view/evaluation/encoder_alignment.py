@@ -105,8 +105,40 @@ def encoder_resolution(angles) -> float:
     return float(d.min()) if d.size else 0.0
 
 
+def _needed_runs(t: np.ndarray, near, pad: float) -> list[tuple[int, int]]:
+    """Index ranges ``[r0, r1)`` of the samples within `pad` of any of `near` (all without it).
+
+    Each range reaches one sample beyond its times on both sides, as far as
+    there is one, so that a time at its edge lies between samples.
+    """
+    if near is None:
+        return [(0, t.size)]
+    c = np.unique(np.asarray(near, dtype=np.float64).ravel())
+    c = c[np.isfinite(c)]
+    if not c.size:
+        return []
+    lo = np.maximum(np.searchsorted(t, c - pad, side="left") - 1, 0)
+    hi = np.minimum(np.searchsorted(t, c + pad, side="right") + 1, t.size)
+    runs: list[tuple[int, int]] = []
+    for a, b in zip(lo, hi, strict=True):  # sorted by a: merge overlapping ranges
+        if runs and a <= runs[-1][1]:
+            runs[-1] = (runs[-1][0], max(runs[-1][1], int(b)))
+        elif b - a >= 2:
+            runs.append((int(a), int(b)))
+    return runs
+
+
 class EncoderCurve:
     """The encoders' trajectory: a smoothing spline through the samples, per joint.
+
+    A long log is fitted in pieces of at most `piece` samples that overlap
+    their neighbours by `overlap` samples on each side; a time is evaluated on
+    the piece whose own stretch holds it. FITPACK's smoothing spline costs far
+    more than linear time in the samples (40 000 samples: 10 s, 100 000: 40 s
+    on the development machine), so one spline through an hours-long log
+    would take longer than the replay; pieces of 1 000 cost about 15 us a
+    sample. With `near`, only the samples within `pad` seconds of those times
+    are fitted (the curve is NaN elsewhere).
 
     Parameters
     ----------
@@ -119,9 +151,16 @@ class EncoderCurve:
     span : (float, float), optional
         Fit only the samples in this time range (and one beyond each end):
         the frames' times plus the search, for a log much longer than them.
+    near : array_like, optional
+        Times (e.g. frame times) around which the curve is needed.
+    pad : float
+        Seconds either side of each of `near` (with one sample beyond).
+    piece, overlap : int
+        Samples per piece, and samples shared with each neighbour.
     """
 
-    def __init__(self, t, angles, *, resolution: float | None = None, span=None):
+    def __init__(self, t, angles, *, resolution: float | None = None, span=None,
+                 near=None, pad: float = 0.0, piece: int = 1000, overlap: int = 50):
         t = np.asarray(t, dtype=np.float64).ravel()
         q = np.asarray(angles, dtype=np.float64).reshape(-1, 2)
         if t.size != len(q):
@@ -134,10 +173,28 @@ class EncoderCurve:
             t, q = t[lo:hi], q[lo:hi]
         self.t, self.angles = t, q
         self.resolution = encoder_resolution(q) if resolution is None else float(resolution)
-        self._splines = []
+        # pieces: own stretch [start, end] in seconds, and a spline per joint
+        self._pieces: list[tuple[float, float, list]] = []
         if t.size >= 2:
             un = np.unwrap(q, axis=0)
-            self._splines = [self._spline(t, un[:, j]) for j in range(2)]
+            for r0, r1 in _needed_runs(t, near, pad):
+                self._fit_run(t, un, r0, r1, max(4, int(piece)), max(0, int(overlap)))
+        self._starts = np.array([p[0] for p in self._pieces])
+        self._ends = np.array([p[1] for p in self._pieces])
+
+    def _fit_run(self, t, un, r0: int, r1: int, piece: int, overlap: int) -> None:
+        """Pieces over the samples ``r0:r1`` (a run of needed ones)."""
+        lo = r0
+        while lo < r1:
+            # a short tail joins the last piece rather than make a piece of a few samples
+            hi = r1 if r1 - lo < piece + piece // 4 else lo + piece
+            a, b = max(r0, lo - overlap), min(r1, hi + overlap)
+            if b - a < 2:
+                return
+            end = t[hi] if hi < r1 else t[r1 - 1]  # up to where the next piece starts
+            self._pieces.append((t[lo], end, [self._spline(t[a:b], un[a:b, j])
+                                              for j in range(2)]))
+            lo = hi
 
     def _spline(self, t, y):
         """The smoothing spline, or the interpolating cubic where the smoothing one strays.
@@ -168,15 +225,24 @@ class EncoderCurve:
     def _eval(self, t, nu: int) -> np.ndarray:
         t = np.asarray(t, dtype=np.float64)
         out = np.full(t.shape + (2,), np.nan)
-        if not self._splines:
+        if not self._pieces:
             if nu == 0 and self.t.size == 1:
                 out[t == self.t[0]] = self.angles[0]
             return out
-        lo, hi = self.span
-        inside = (t >= lo) & (t <= hi)
-        for j, sp in enumerate(self._splines):
-            out[..., j][inside] = sp(t[inside], nu) if isinstance(sp, UnivariateSpline) else \
-                sp(t[inside], nu=nu)
+        flat = t.ravel()
+        res = out.reshape(-1, 2)
+        which = np.searchsorted(self._starts, flat, side="right") - 1
+        ok = (which >= 0) & (flat <= self._ends[np.maximum(which, 0)])
+        idx = np.flatnonzero(ok)
+        idx = idx[np.argsort(which[idx], kind="stable")]
+        if not idx.size:
+            return out
+        ks, first = np.unique(which[idx], return_index=True)
+        for k, i0, i1 in zip(ks, first, [*first[1:], idx.size], strict=True):
+            rows = idx[i0:i1]
+            for j, sp in enumerate(self._pieces[k][2]):
+                res[rows, j] = sp(flat[rows], nu) if isinstance(sp, UnivariateSpline) else \
+                    sp(flat[rows], nu=nu)
         return out
 
     def at(self, t) -> np.ndarray:

@@ -30,6 +30,8 @@ from ..evaluation.encoder_alignment import Alignment, EncoderCurve, estimate_ali
 AUTO = "auto"
 #: The time offset is searched within +- this many seconds.
 MAX_TIME_OFFSET_S = 1.0
+#: A longer replay's offsets are estimated from this many of its frames, spread evenly.
+MAX_ESTIMATE_FRAMES = 2000
 
 
 def parse_angle_offset(text: str | None):
@@ -158,21 +160,50 @@ def known(session, request: OffsetRequest) -> EncoderOffsets:
 
 
 def encoder_curve(session, t) -> EncoderCurve | None:
-    """The session's encoder curve around frame times `t` (None without encoders)."""
+    """The session's encoder curve around frame times `t` (None without encoders).
+
+    Only the samples within the time-offset search (and 2 s more) of some
+    frame time are fitted: the estimate reads the curve nowhere else.
+    """
     enc = session.encoders
     if enc is None:
         return None
     t = np.asarray(t, dtype=np.float64)
     pad = MAX_TIME_OFFSET_S + 2.0
     span = (float(t.min()) - pad, float(t.max()) + pad) if t.size else None
-    return EncoderCurve(enc.t, enc.joints, span=span)
+    return EncoderCurve(enc.t, enc.joints, span=span, near=t, pad=pad)
 
 
-def _fit(trace, curve, time_offset_s, offset_rad, fallback: float) -> Alignment:
+@dataclass(frozen=True)
+class _Sample:
+    """What an estimate reads of a trace: times, angles and which joints were measured."""
+
+    t: np.ndarray
+    joints: np.ndarray
+    measured: np.ndarray
+
+
+def _sample(trace, most: int | None = None) -> _Sample:
+    """The trace's frames, or `most` of those with a measured joint, spread evenly.
+
+    A constant offset is as well estimated from a couple of thousand frames
+    spread over a day as from all of them, and the curve is then fitted
+    around those frames only (`encoder_curve`).
+    """
+    most = MAX_ESTIMATE_FRAMES if most is None else int(most)
     a = trace.arrays()
     measured = np.asarray(a["joint_status"], dtype=object).reshape(-1, 2) == "measured"
-    return estimate_alignment(a["t"], a["joints"], measured, curve, time_offset_s=time_offset_s,
-                              offset_rad=offset_rad, max_time_offset_s=MAX_TIME_OFFSET_S,
+    keep = np.flatnonzero(measured.any(axis=1))
+    if keep.size > most:
+        keep = keep[np.unique(np.linspace(0, keep.size - 1, most).round().astype(int))]
+        return _Sample(a["t"][keep], a["joints"][keep], measured[keep])
+    return _Sample(a["t"], a["joints"], measured)
+
+
+def _fit(sample: _Sample, curve, time_offset_s, offset_rad, fallback: float) -> Alignment:
+    return estimate_alignment(sample.t, sample.joints, sample.measured, curve,
+                              time_offset_s=time_offset_s, offset_rad=offset_rad,
+                              max_time_offset_s=MAX_TIME_OFFSET_S,
                               fallback_time_offset_s=fallback)
 
 
@@ -198,12 +229,13 @@ def estimate(result, request: OffsetRequest, start: EncoderOffsets) -> EncoderOf
         if request.auto:
             out.notes.append("no encoders.csv: no encoder offset to estimate")
         return out
-    curve = encoder_curve(session, np.concatenate([np.asarray(tr.t) for tr in traces]))
+    samples = [_sample(tr) for tr in traces]
+    curve = encoder_curve(session, np.concatenate([sm.t for sm in samples]))
     given_angle = np.radians(request.angle) if isinstance(request.angle, tuple) else None
     given_time = request.time if isinstance(request.time, float) else None
     tau0 = start.applied.time_offset_s
     # What the report shows: everything not given, estimated together.
-    shown = [_fit(tr, curve, given_time, given_angle, tau0) for tr in traces]
+    shown = [_fit(sm, curve, given_time, given_angle, tau0) for sm in samples]
     out = EncoderOffsets(start.applied, start.angle_from, start.time_from, shown)
     if not request.auto:
         return out
@@ -212,7 +244,7 @@ def estimate(result, request: OffsetRequest, start: EncoderOffsets) -> EncoderOf
     # offset asked alone is the one of the errors at the time offset applied.
     fits = shown
     if request.angle == AUTO and request.time is None:
-        fits = [_fit(tr, curve, tau0, None, tau0) for tr in traces]
+        fits = [_fit(sm, curve, tau0, None, tau0) for sm in samples]
 
     def ok(a: Alignment) -> bool:
         return ((request.time != AUTO or a.time_estimated)
