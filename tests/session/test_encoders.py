@@ -132,3 +132,45 @@ def test_declared_offsets_apply_unless_overridden(make_session):
     want = np.array([[0.05, -0.05], [0.1, -0.1], [0.15, -0.15]]) - off
     np.testing.assert_allclose(s.encoder_angles(), want, atol=1e-12)
     np.testing.assert_allclose(s.encoder_angles(0.0, [0.0, 0.0])[:, 0], [0.0, 0.05, 0.1])
+
+
+# -- long files: chunked unwrap and reading ------------------------------------------------------
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from hypothesis.extra.numpy import arrays  # noqa: E402
+
+from scara_view.session.encoders import unwrap_chunked  # noqa: E402
+
+
+@settings(max_examples=150, deadline=None)
+@given(steps=arrays(np.float64, st.integers(1, 300),
+                    elements=st.floats(-7.0, 7.0, allow_nan=False)),
+       chunk=st.integers(1, 50), exact_pi=st.booleans())
+def test_chunked_unwrap_is_numpys_unwrap(steps, chunk, exact_pi):
+    w = np.mod(np.cumsum(steps) + np.pi, 2 * np.pi) - np.pi
+    if exact_pi and len(w) > 2:
+        w[len(w) // 2] = w[len(w) // 2 - 1] + np.pi  # a jump of exactly pi: numpy keeps it
+    np.testing.assert_allclose(unwrap_chunked(w, chunk), np.unwrap(w), rtol=0, atol=1e-9)
+
+
+def test_a_long_file_reads_and_interpolates_as_a_short_one(tmp_path, monkeypatch):
+    """Chunked reading and unwrapping (small chunks here) give what one pass gives."""
+    import scara_view.session.encoders as enc_mod
+
+    t = np.arange(1000) * 0.05
+    q1 = np.mod(np.linspace(0, 12 * np.pi, 1000) + np.pi, 2 * np.pi) - np.pi  # turns round
+    q2 = np.sin(t)
+    rows = "\n".join(f"{a:.4f},{float(b)!r},{float(c)!r}" for a, b, c in zip(t, q1, q2, strict=True))
+    (tmp_path / "encoders.csv").write_text("t,joint1,joint2\n" + rows + "\n")
+    whole = read_encoders(tmp_path / "encoders.csv")
+    monkeypatch.setattr(enc_mod, "_CHUNK", 7)
+    chunked = read_encoders(tmp_path / "encoders.csv")
+    np.testing.assert_array_equal(chunked.joints, whole.joints)
+    np.testing.assert_array_equal(chunked.raw_range, whole.raw_range)
+    tq = np.linspace(-1, 51, 777)
+    a, b = whole.at(tq), chunked.at(tq)
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-9, equal_nan=True)
+    # between samples the interpolation takes the short way round +-pi, never through 0
+    mid = chunked.at(t[:-1] + 0.025)[:, 0]
+    jump = np.abs(np.angle(np.exp(1j * (mid - q1[:-1]))))
+    assert jump.max() < 0.05

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from array import array
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +26,9 @@ import numpy as np
 from ..geometry.kinematics import wrap_angle
 from .csv_tables import cell_number, iter_rows
 from .errors import SessionError
+
+#: Rows handled at a time where a whole encoder file would make large temporaries.
+_CHUNK = 65536
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,8 +78,7 @@ class EncoderTrack:
         out = np.full((flat.size, 2), np.nan)
         inside = (flat >= self.t[0]) & (flat <= self.t[-1])
         for j in range(2):
-            un = np.unwrap(self.joints[:, j])
-            out[inside, j] = wrap_angle(np.interp(flat[inside], self.t, un))
+            out[inside, j] = wrap_angle(np.interp(flat[inside], self.t, self.unwrapped[:, j]))
         # At a sample time return the sample itself (unwrap/wrap may move it by an ulp).
         k = np.searchsorted(self.t, flat[inside])
         k = np.minimum(k, len(self.t) - 1)
@@ -83,6 +86,14 @@ class EncoderTrack:
         rows = np.flatnonzero(inside)[exact]
         out[rows] = self.joints[k[exact]]
         return out.reshape(t.shape + (2,))
+
+    @cached_property
+    def unwrapped(self) -> np.ndarray:
+        """``(N, 2)`` angles unwrapped along time (what `at` interpolates), made once."""
+        u = np.empty_like(self.joints)
+        for j in range(2):
+            u[:, j] = unwrap_chunked(self.joints[:, j])
+        return u
 
     def covers(self, t) -> np.ndarray:
         """True where a time lies inside the sampled span ``[t_first, t_last]``."""
@@ -152,10 +163,41 @@ def read_encoders(path: Path, counts_per_rev=None, zero_counts=(0.0, 0.0)) -> En
     if not values:
         raise SessionError(path, "has a header but no samples")
     a = np.frombuffer(values, dtype=np.float64).reshape(-1, 3)
-    joints = a[:, 1:3]
-    raw_range = np.stack([joints.min(axis=0), joints.max(axis=0)], axis=1)
+    raw_range = np.stack([a[:, 1:3].min(axis=0), a[:, 1:3].max(axis=0)], axis=1)
+    scale = offset = None
     if source == "counts":
-        cpr = np.asarray(counts_per_rev, dtype=np.float64)
-        joints = 2 * np.pi * (joints - np.asarray(zero_counts, dtype=np.float64)) / cpr
-    return EncoderTrack(a[:, 0].copy(), np.asarray(wrap_angle(joints)).reshape(-1, 2), source,
-                        raw_range)
+        scale = 2 * np.pi / np.asarray(counts_per_rev, dtype=np.float64)
+        offset = np.asarray(zero_counts, dtype=np.float64)
+    joints = np.empty((len(a), 2))
+    for lo in range(0, len(a), _CHUNK):  # in chunks: no temporary the size of the file
+        q = a[lo:lo + _CHUNK, 1:3]
+        if scale is not None:
+            q = (q - offset) * scale
+        joints[lo:lo + _CHUNK] = wrap_angle(q)
+    return EncoderTrack(a[:, 0].copy(), joints, source, raw_range)
+
+
+def unwrap_chunked(angles, chunk: int | None = None) -> np.ndarray:
+    """`numpy.unwrap` of a long 1-D series, a chunk at a time (its temporaries stay small).
+
+    Within a chunk `numpy.unwrap` does the work; across the boundary the
+    correction carried so far is added, plus the step's own, by
+    `numpy.unwrap`'s rule: a jump ``d`` of at least pi is replaced by
+    ``(d + pi) mod 2 pi - pi`` (pi, not -pi, for a positive jump of exactly pi).
+    """
+    chunk = int(chunk or _CHUNK)
+    a = np.asarray(angles, dtype=np.float64)
+    out = np.empty_like(a)
+    for lo in range(0, len(a), chunk):
+        seg = np.unwrap(a[lo:lo + chunk])  # seg[0] == a[lo]
+        if lo:
+            d = a[lo] - a[lo - 1]
+            fix = 0.0
+            if abs(d) >= np.pi:
+                m = (d + np.pi) % (2 * np.pi) - np.pi
+                if m == -np.pi and d > 0:
+                    m = np.pi
+                fix = m - d
+            seg += (out[lo - 1] - a[lo - 1]) + fix
+        out[lo:lo + chunk] = seg
+    return out
