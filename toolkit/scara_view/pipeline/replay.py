@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import queue
 import threading
+from array import array
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..session.session import Session
+from .columns import FloatPairs, Words
 from .estimate import FrameEstimate
 from .run import Pipeline
 from .spec import PipelineSpec
@@ -23,24 +25,27 @@ from .spec import PipelineSpec
 
 @dataclass
 class PipelineTrace:
-    """Per-frame results of one pipeline, as arrays (what evaluation needs).
+    """Per-frame results of one pipeline, as compact columns (what evaluation needs).
 
     ``status`` is both joints' (`FrameEstimate.status`), ``joint_status`` each
-    joint's ``(status_joint1, status_joint2)``.
+    joint's ``(status_joint1, status_joint2)``. The columns are sequences like
+    lists (`pipeline.columns`): about a hundred bytes a frame, so that the
+    summary of a day-long replay stays small. Lists work too (tests build
+    traces by hand).
     """
 
     name: str
     key: str
-    frames: list[int] = field(default_factory=list)
-    t: list[float] = field(default_factory=list)
-    status: list[str] = field(default_factory=list)
-    joint_status: list[tuple[str, str]] = field(default_factory=list)
-    joints: list[tuple[float, float]] = field(default_factory=list)
-    tip: list[tuple[float, float]] = field(default_factory=list)
-    marker_status: dict[str, list[str]] = field(default_factory=dict)
-    marker_reason: dict[str, list[str]] = field(default_factory=dict)
+    frames: Sequence[int] = field(default_factory=lambda: array("q"))
+    t: Sequence[float] = field(default_factory=lambda: array("d"))
+    status: Sequence[str] = field(default_factory=Words)
+    joint_status: Sequence[tuple[str, str]] = field(default_factory=lambda: Words(width=2))
+    joints: Sequence[tuple[float, float]] = field(default_factory=FloatPairs)
+    tip: Sequence[tuple[float, float]] = field(default_factory=FloatPairs)
+    marker_status: dict[str, Sequence[str]] = field(default_factory=dict)
+    marker_reason: dict[str, Sequence[str]] = field(default_factory=dict)
     # mm its closest candidate lay off the arm's circle when the geometry turned it away, else NaN
-    marker_misfit: dict[str, list[float]] = field(default_factory=dict)
+    marker_misfit: dict[str, Sequence[float]] = field(default_factory=dict)
 
     def add(self, est: FrameEstimate) -> None:
         self.frames.append(est.index)
@@ -50,11 +55,15 @@ class PipelineTrace:
         self.joints.append((est.joint1, est.joint2))
         self.tip.append((float(est.tip_world[0]), float(est.tip_world[1])))
         for name, me in est.markers.items():
-            self.marker_status.setdefault(name, []).append(me.status)
-            self.marker_reason.setdefault(name, []).append(me.reason)
+            if name not in self.marker_status:
+                self.marker_status[name] = Words()
+                self.marker_reason[name] = Words()
+                self.marker_misfit[name] = array("d")
+            self.marker_status[name].append(me.status)
+            self.marker_reason[name].append(me.reason)
             obs = me.observation
             misfit = obs.extra.get("misfit_mm", np.nan) if obs is not None else np.nan
-            self.marker_misfit.setdefault(name, []).append(float(misfit))
+            self.marker_misfit[name].append(float(misfit))
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {
@@ -80,7 +89,7 @@ class ReplayResult:
     @property
     def frames(self) -> list[int]:
         """Session indices of the frames replayed, in order."""
-        return self.traces[0].frames if self.traces else []
+        return list(self.traces[0].frames) if self.traces else []
 
 
 _DONE = object()
@@ -169,7 +178,7 @@ def replay(session: Session, pipelines: Sequence[Pipeline], *, start: int = 0,
     """
     traces = [PipelineTrace(p.spec.name, p.spec.key) for p in pipelines]
     enc_all = session.encoder_angles() if encoder_angles is None else encoder_angles
-    encoder_rows = []
+    encoder_rows = array("d")  # 16 bytes a frame
     skipped = []
     stopped = False
     frames = session.frames(start, stop, step)
@@ -178,7 +187,7 @@ def replay(session: Session, pipelines: Sequence[Pipeline], *, start: int = 0,
             stopped = True
             break
         enc = enc_all[frame.index]
-        encoder_rows.append(enc)
+        encoder_rows.extend((float(enc[0]), float(enc[1])))
         estimates = [p.step(frame) for p in pipelines]
         for tr, est in zip(traces, estimates, strict=True):
             tr.add(est)
