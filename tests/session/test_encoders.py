@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 
 from scara_view.session import EncoderTrack, SessionError, read_encoders
 
@@ -134,23 +137,32 @@ def test_declared_offsets_apply_unless_overridden(make_session):
     np.testing.assert_allclose(s.encoder_angles(0.0, [0.0, 0.0])[:, 0], [0.0, 0.05, 0.1])
 
 
-# -- long files: chunked unwrap and reading ------------------------------------------------------
-from hypothesis import given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
-from hypothesis.extra.numpy import arrays  # noqa: E402
+# -- long files: reading in chunks, interpolating without an unwrapped copy ----------------------
 
-from scara_view.session.encoders import unwrap_chunked  # noqa: E402
+
+
+def _unwrapped_interp(track, tq):
+    """The reference: numpy's unwrap of the whole log, interpolated."""
+    un = np.unwrap(track.joints, axis=0)
+    out = np.stack([np.interp(tq, track.t, un[:, j]) for j in range(2)], axis=1)
+    out[(tq < track.t[0]) | (tq > track.t[-1])] = np.nan
+    return out
 
 
 @settings(max_examples=150, deadline=None)
-@given(steps=arrays(np.float64, st.integers(1, 300),
+@given(steps=arrays(np.float64, st.integers(2, 200),
                     elements=st.floats(-7.0, 7.0, allow_nan=False)),
-       chunk=st.integers(1, 50), exact_pi=st.booleans())
-def test_chunked_unwrap_is_numpys_unwrap(steps, chunk, exact_pi):
+       exact_pi=st.booleans())
+def test_interpolation_takes_the_step_numpy_unwrap_takes(steps, exact_pi):
     w = np.mod(np.cumsum(steps) + np.pi, 2 * np.pi) - np.pi
     if exact_pi and len(w) > 2:
         w[len(w) // 2] = w[len(w) // 2 - 1] + np.pi  # a jump of exactly pi: numpy keeps it
-    np.testing.assert_allclose(unwrap_chunked(w, chunk), np.unwrap(w), rtol=0, atol=1e-9)
+    track = EncoderTrack(np.arange(len(w)) * 0.05, np.stack([w, -w], axis=1))
+    tq = np.linspace(-0.1, len(w) * 0.05, 3 * len(w))
+    got, ref = track.at(tq), _unwrapped_interp(track, tq)
+    assert np.array_equal(np.isnan(got), np.isnan(ref))
+    d = np.abs(np.mod(got - ref + np.pi, 2 * np.pi) - np.pi)  # equal as angles
+    assert np.nanmax(d, initial=0.0) < 1e-9
 
 
 def test_a_long_file_reads_and_interpolates_as_a_short_one(tmp_path, monkeypatch):

@@ -77,7 +77,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import UnivariateSpline, make_interp_spline
+from scipy.interpolate import BSpline, UnivariateSpline, make_interp_spline
 from scipy.optimize import least_squares
 
 from ..geometry.kinematics import wrap_angle
@@ -172,18 +172,26 @@ class EncoderCurve:
             hi = min(t.size, int(np.searchsorted(t, span[1], side="right")) + 1)
             t, q = t[lo:hi], q[lo:hi]
         self.t, self.angles = t, q
-        self.resolution = encoder_resolution(q) if resolution is None else float(resolution)
+        runs = _needed_runs(t, near, pad) if t.size >= 2 else []
+        if resolution is None:  # chunk by chunk: no temporaries the size of a day's log
+            steps = [encoder_resolution(q[c:min(r1, c + 65536)])
+                     for r0, r1 in runs for c in range(r0, r1, 65536)]
+            steps = [d for d in steps if d > 0]
+            resolution = min(steps) if steps else 0.0
+        self.resolution = float(resolution)
         # pieces: own stretch [start, end] in seconds, and a spline per joint
         self._pieces: list[tuple[float, float, list]] = []
-        if t.size >= 2:
-            un = np.unwrap(q, axis=0)
-            for r0, r1 in _needed_runs(t, near, pad):
-                self._fit_run(t, un, r0, r1, max(4, int(piece)), max(0, int(overlap)))
+        for r0, r1 in runs:
+            self._fit_run(t, q, r0, r1, max(4, int(piece)), max(0, int(overlap)))
         self._starts = np.array([p[0] for p in self._pieces])
         self._ends = np.array([p[1] for p in self._pieces])
 
-    def _fit_run(self, t, un, r0: int, r1: int, piece: int, overlap: int) -> None:
-        """Pieces over the samples ``r0:r1`` (a run of needed ones)."""
+    def _fit_run(self, t, q, r0: int, r1: int, piece: int, overlap: int) -> None:
+        """Pieces over the samples ``r0:r1`` (a run of needed ones).
+
+        Each piece is unwrapped on its own: pieces may then differ by whole
+        turns, which `at` wraps away and `rate` does not see.
+        """
         lo = r0
         while lo < r1:
             # a short tail joins the last piece rather than make a piece of a few samples
@@ -192,8 +200,8 @@ class EncoderCurve:
             if b - a < 2:
                 return
             end = t[hi] if hi < r1 else t[r1 - 1]  # up to where the next piece starts
-            self._pieces.append((t[lo], end, [self._spline(t[a:b], un[a:b, j])
-                                              for j in range(2)]))
+            un = np.unwrap(q[a:b], axis=0)
+            self._pieces.append((t[lo], end, [self._spline(t[a:b], un[:, j]) for j in range(2)]))
             lo = hi
 
     def _spline(self, t, y):
@@ -214,7 +222,10 @@ class EncoderCurve:
             mid = 0.5 * (t[1:] + t[:-1])
             if (not caught and np.max(np.abs(sp(t) - y)) <= 3 * d
                     and np.max(np.abs(sp(mid) - interp(mid))) <= 3 * d):
-                return sp
+                # As a plain B-spline: FITPACK's object keeps its samples and work arrays.
+                knots = sp.get_knots()
+                return BSpline(np.r_[[knots[0]] * k, knots, [knots[-1]] * k],
+                               sp.get_coeffs(), k)
         return interp
 
     @property
@@ -241,8 +252,7 @@ class EncoderCurve:
         for k, i0, i1 in zip(ks, first, [*first[1:], idx.size], strict=True):
             rows = idx[i0:i1]
             for j, sp in enumerate(self._pieces[k][2]):
-                res[rows, j] = sp(flat[rows], nu) if isinstance(sp, UnivariateSpline) else \
-                    sp(flat[rows], nu=nu)
+                res[rows, j] = sp(flat[rows], nu=nu)
         return out
 
     def at(self, t) -> np.ndarray:
@@ -453,15 +463,19 @@ def _coarse(t, q, m, curve, c_given, max_s: float, grid_s: float) -> tuple[float
         return np.nan, (f"only {int(frames.sum())} measured frame(s) that the encoders cover "
                         f"(at least {MIN_FRAMES} are needed)")
     idx = np.flatnonzero(frames)
-    E = curve.at(t[idx][None, :] + taus[:, None])  # (G, n, 2)
-    r = np.where(m[idx][None], wrap_angle(q[idx][None] - E), np.nan)
-    with np.errstate(all="ignore"):
-        if c_given is None:
-            r = r - np.nan_to_num(np.nanmedian(r, axis=1, keepdims=True))
-        else:
-            r = wrap_angle(r + c_given[None, None, :])
-        per_joint = np.nanmean(np.abs(r), axis=1)  # (G, 2)
-    n = np.isfinite(r).any(axis=2).sum(axis=1)
+    per_joint = np.empty((taus.size, 2))
+    n = np.empty(taus.size, dtype=int)
+    block = max(1, 20000 // len(idx))  # taus at a time: (block, n, 2) temporaries of ~1 MB
+    for g in range(0, taus.size, block):
+        E = curve.at(t[idx][None, :] + taus[g:g + block, None])  # (block, n, 2)
+        r = np.where(m[idx][None], wrap_angle(q[idx][None] - E), np.nan)
+        with np.errstate(all="ignore"):
+            if c_given is None:
+                r = r - np.nan_to_num(np.nanmedian(r, axis=1, keepdims=True))
+            else:
+                r = wrap_angle(r + c_given[None, None, :])
+            per_joint[g:g + block] = np.nanmean(np.abs(r), axis=1)
+        n[g:g + block] = np.isfinite(r).any(axis=2).sum(axis=1)
     cost = np.where(n >= MIN_FRAMES, np.nansum(per_joint, axis=1), np.inf)
     if not np.isfinite(cost).any():
         return np.nan, (f"fewer than {MIN_FRAMES} measured frames that the encoders cover at "

@@ -139,14 +139,14 @@ def encoder_visibility(encoder, link_lengths, camera, plane, margin: float = 0.0
         of view. A plane point behind the camera is out of view.
     """
     enc = np.asarray(encoder, dtype=np.float64).reshape(-1, 2)
-    if len(enc) == 0:
-        return np.zeros((0, 3), dtype=bool)
-    elbow, tip = forward_kinematics(enc[:, 0], enc[:, 1], link_lengths)
-    world = np.stack([np.zeros_like(elbow), elbow, tip], axis=1)  # (N, 3, 2)
-    uv = plane.world_to_pixel(camera, world.reshape(-1, 2))
-    ok = camera.in_view(uv, margin=margin).reshape(-1, 3)
-    covered = np.isfinite(enc).all(axis=1)
-    ok[~covered] = True
+    ok = np.ones((len(enc), 3), dtype=bool)
+    for lo in range(0, len(enc), 4096):  # in blocks: a day's frames make large temporaries
+        e = enc[lo:lo + 4096]
+        elbow, tip = forward_kinematics(e[:, 0], e[:, 1], link_lengths)
+        world = np.stack([np.zeros_like(elbow), elbow, tip], axis=1)  # (n, 3, 2)
+        uv = plane.world_to_pixel(camera, world.reshape(-1, 2))
+        ok[lo:lo + 4096] = camera.in_view(uv, margin=margin).reshape(-1, 3)
+    ok[~np.isfinite(enc).all(axis=1)] = True
     return ok
 
 

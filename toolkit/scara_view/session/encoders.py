@@ -18,7 +18,6 @@ from __future__ import annotations
 
 from array import array
 from dataclasses import dataclass
-from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -76,24 +75,27 @@ class EncoderTrack:
         t = np.asarray(t, dtype=np.float64)
         flat = t.ravel()
         out = np.full((flat.size, 2), np.nan)
-        inside = (flat >= self.t[0]) & (flat <= self.t[-1])
-        for j in range(2):
-            out[inside, j] = wrap_angle(np.interp(flat[inside], self.t, self.unwrapped[:, j]))
-        # At a sample time return the sample itself (unwrap/wrap may move it by an ulp).
-        k = np.searchsorted(self.t, flat[inside])
-        k = np.minimum(k, len(self.t) - 1)
-        exact = self.t[k] == flat[inside]
-        rows = np.flatnonzero(inside)[exact]
-        out[rows] = self.joints[k[exact]]
+        inside = np.flatnonzero((flat >= self.t[0]) & (flat <= self.t[-1]))
+        if self.t.size == 1:
+            out[inside] = self.joints[0]
+            return out.reshape(t.shape + (2,))
+        tq = flat[inside]
+        # Between the two samples around each time, on the step numpy.unwrap would take
+        # (the short way round): no unwrapped copy of the whole log is needed.
+        k = np.clip(np.searchsorted(self.t, tq, side="right"), 1, self.t.size - 1)
+        t0, t1 = self.t[k - 1], self.t[k]
+        q0 = self.joints[k - 1]
+        step = self.joints[k] - q0
+        short = np.mod(step + np.pi, 2 * np.pi) - np.pi
+        short = np.where((short == -np.pi) & (step > 0), np.pi, short)
+        step = np.where(np.abs(step) >= np.pi, short, step)
+        frac = ((tq - t0) / (t1 - t0))[:, None]
+        out[inside] = wrap_angle(q0 + step * frac)
+        # At a sample time return the sample itself (not moved by an ulp on the way).
+        j = np.minimum(np.searchsorted(self.t, tq), self.t.size - 1)
+        exact = self.t[j] == tq
+        out[inside[exact]] = self.joints[j[exact]]
         return out.reshape(t.shape + (2,))
-
-    @cached_property
-    def unwrapped(self) -> np.ndarray:
-        """``(N, 2)`` angles unwrapped along time (what `at` interpolates), made once."""
-        u = np.empty_like(self.joints)
-        for j in range(2):
-            u[:, j] = unwrap_chunked(self.joints[:, j])
-        return u
 
     def covers(self, t) -> np.ndarray:
         """True where a time lies inside the sampled span ``[t_first, t_last]``."""
@@ -175,29 +177,3 @@ def read_encoders(path: Path, counts_per_rev=None, zero_counts=(0.0, 0.0)) -> En
             q = (q - offset) * scale
         joints[lo:lo + _CHUNK] = wrap_angle(q)
     return EncoderTrack(a[:, 0].copy(), joints, source, raw_range)
-
-
-def unwrap_chunked(angles, chunk: int | None = None) -> np.ndarray:
-    """`numpy.unwrap` of a long 1-D series, a chunk at a time (its temporaries stay small).
-
-    Within a chunk `numpy.unwrap` does the work; across the boundary the
-    correction carried so far is added, plus the step's own, by
-    `numpy.unwrap`'s rule: a jump ``d`` of at least pi is replaced by
-    ``(d + pi) mod 2 pi - pi`` (pi, not -pi, for a positive jump of exactly pi).
-    """
-    chunk = int(chunk or _CHUNK)
-    a = np.asarray(angles, dtype=np.float64)
-    out = np.empty_like(a)
-    for lo in range(0, len(a), chunk):
-        seg = np.unwrap(a[lo:lo + chunk])  # seg[0] == a[lo]
-        if lo:
-            d = a[lo] - a[lo - 1]
-            fix = 0.0
-            if abs(d) >= np.pi:
-                m = (d + np.pi) % (2 * np.pi) - np.pi
-                if m == -np.pi and d > 0:
-                    m = np.pi
-                fix = m - d
-            seg += (out[lo - 1] - a[lo - 1]) + fix
-        out[lo:lo + chunk] = seg
-    return out

@@ -22,7 +22,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .csv_tables import number, read_table
+from .csv_tables import cell_number, iter_rows, number, read_table
 from .errors import SessionError
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
@@ -138,43 +138,53 @@ def read_frame_times(path: Path, files: list[str], video: str | None = None) -> 
         that is not a frame, a frame listed twice or not at all, times that do
         not increase.
     """
-    table = read_table(path)
     need = ("t",) if video else ("file", "t")
-    if not table.has(*need):
-        raise SessionError(
-            path, f"needs columns {','.join(need)}; has {','.join(table.columns) or 'none'}"
-        )
     if video:
+        table = read_table(path)
+        if not table.has(*need):
+            raise SessionError(
+                path, f"needs columns {','.join(need)}; has {','.join(table.columns) or 'none'}"
+            )
         return _video_times(table, files, video)
-    known = set(files)
-    times: dict[str, tuple[float, int]] = {}
-    for line, row in table.rows:
-        name = _row_file(row["file"], known)
+    columns, rows = iter_rows(path)  # streamed: a day's frames.csv is tens of thousands of rows
+    if not all(c in columns for c in need):
+        rows.close()
+        raise SessionError(
+            path, f"needs columns {','.join(need)}; has {','.join(columns) or 'none'}"
+        )
+    index = {f: i for i, f in enumerate(files)}
+    t = np.full(len(files), np.nan)
+    lines = np.zeros(len(files), dtype=np.int64)  # 0: no row yet
+    for line, row in rows:
+        name = _row_file(row["file"], index)
         if not name:
+            rows.close()
             raise SessionError(path, "'file' is empty", f"line {line}")
-        t = number(table, line, row, "t")
-        if name not in known:
+        value = cell_number(path, line, row, "t")
+        i = index.get(name)
+        if i is None:
+            rows.close()
             why = ("no such file in frames/" if not (path.parent / "frames" / name).exists()
                    else "not an image in frames/")
             raise SessionError(path, f"file {row['file']!r} is not a frame ({why})", f"line {line}")
-        if name in times:
+        if lines[i]:
+            rows.close()
             raise SessionError(path, f"file {name!r} listed twice (first on line "
-                               f"{times[name][1]})", f"line {line}")
-        times[name] = (t, line)
-    missing = [f for f in files if f not in times]
-    if missing:
+                               f"{lines[i]})", f"line {line}")
+        t[i], lines[i] = value, line
+    missing = np.flatnonzero(lines == 0)
+    if missing.size:
         raise SessionError(
-            path, f"{len(missing)} frame(s) of frames/ have no row, first {missing[0]!r}; "
+            path, f"{missing.size} frame(s) of frames/ have no row, first {files[missing[0]]!r}; "
             "every frame needs a time"
         )
-    t = np.array([times[f][0] for f in files])
     bad = np.flatnonzero(np.diff(t) <= 0)
     if bad.size:
         i = int(bad[0])
         a, b = files[i], files[i + 1]
         raise SessionError(
             path, f"times must increase in frame order: {b!r} has t={t[i + 1]:g}, not after "
-            f"t={t[i]:g} of {a!r} (line {times[a][1]})", f"line {times[b][1]}",
+            f"t={t[i]:g} of {a!r} (line {lines[i]})", f"line {lines[i + 1]}",
         )
     return t
 
