@@ -13,6 +13,7 @@ from ..jobs.replay_job import check_setup
 from ..jobs.summary import WARN, summary_lines
 from ..pipeline.spec import PRESETS
 from ..rerun_log.blueprints import blueprint_for
+from ..rerun_log.frames import undistorted_view_size
 from ..rerun_log.sinks import default_rrd, open_recording_files, output_options
 from ..session.session import Session
 from .main import allow_outside_option, friendly_errors
@@ -77,9 +78,10 @@ def frame_options(undistort_every: int):
             click.option("--undistort-every", default=undistort_every, show_default=True,
                          metavar="N", type=click.IntRange(min=0),
                          help="Log the undistorted frame every N-th frame (0: never)."),
-            click.option("--undistort-scale", default=0.5, show_default=True,
-                         type=click.FloatRange(0.05, 1.0),
-                         help="Size of the logged undistorted frame relative to the raw frame."),
+            click.option("--undistort-scale", default=None, type=click.FloatRange(0.05, 1.0),
+                         help="Size of the logged undistorted frame relative to the raw frame. "
+                              "Default: half, at most 640 px wide (1920x1440 frames -> 640x480, "
+                              "640x480 -> 320x240)."),
             click.option("--no-images", is_flag=True,
                          help="Do not log camera images (small recordings)."),
             click.option("--masks", is_flag=True,
@@ -97,12 +99,11 @@ def frame_options(undistort_every: int):
     return deco
 
 
-def undistorted_size(session: Session, scale: float):
+def undistorted_size(session: Session, scale: float | None):
     """The size of the logged undistorted frame (None without a camera)."""
     if session.camera is None:
         return None
-    w, h = session.camera.image_size
-    return max(16, int(round(w * scale))), max(16, int(round(h * scale)))
+    return undistorted_view_size(session.camera.image_size, scale)
 
 
 def echo_lines(lines) -> None:

@@ -44,8 +44,9 @@ class LogOptions:
         The raw camera frames.
     undistort_every : int
         Log the undistorted frame every N-th frame (0: never).
-    undistort_scale : float
-        Its size relative to the raw frame.
+    undistort_scale : float, optional
+        Its size relative to the raw frame; None: half, at most 640 px wide
+        (`rerun_log.frames.undistorted_view_size`).
     split_every : int
         Start a new part of the recording every N frames (0: one recording);
         needs a split `rerun_log.sinks.Recording`.
@@ -55,7 +56,7 @@ class LogOptions:
 
     images: bool = True
     undistort_every: int = 1
-    undistort_scale: float = 0.5
+    undistort_scale: float | None = None
     split_every: int = 0
     masks: bool = False
 

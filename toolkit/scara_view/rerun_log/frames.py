@@ -53,6 +53,25 @@ def _ellipse(centre, cov, n_sigma=2.0, n=36) -> np.ndarray | None:
     return centre + circle @ vecs.T
 
 
+#: The undistorted view's default width cap (pixels): half the raw size, but no wider. Its
+#: cost (the remap reads the raw frame, the JPEG encode writes the view) is a third of a
+#: 1920x1440 replay's logging at half size; 640 px is what a viewer's panel shows of it.
+UNDISTORTED_MAX_WIDTH = 640
+
+
+def undistorted_view_size(image_size, scale: float | None = None) -> tuple[int, int]:
+    """``(width, height)`` of the logged undistorted frame for raw frames of `image_size`.
+
+    `scale` is its size relative to the raw frame; None (the default) is half
+    the raw size, at most `UNDISTORTED_MAX_WIDTH` pixels wide (1920x1440 ->
+    640x480, 640x480 -> 320x240).
+    """
+    w, h = (int(v) for v in image_size)
+    if scale is None:
+        scale = min(0.5, UNDISTORTED_MAX_WIDTH / w)
+    return max(16, int(round(w * scale))), max(16, int(round(h * scale)))
+
+
 def _jpeg(image: np.ndarray, quality: int = 85) -> bytes:
     ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, quality])
     if not ok:
@@ -73,8 +92,9 @@ class ReplayLogger:
         Calibration; needed for the undistorted view and the encoder overlays.
     undistort_every : int
         Log the undistorted frame every N-th frame (0: never).
-    undistort_scale : float
-        Size of the undistorted frame relative to the raw one.
+    undistort_scale : float, optional
+        Size of the undistorted frame relative to the raw one; default half,
+        at most `UNDISTORTED_MAX_WIDTH` pixels wide (`undistorted_view_size`).
     history : int
         Frames of track history drawn as line strips.
     masks : bool
@@ -91,7 +111,7 @@ class ReplayLogger:
 
     def __init__(self, rec: rr.RecordingStream, manifest: Manifest, pipeline_keys: Sequence[str],
                  *, camera: CameraModel | None = None, plane: PlaneHomography | None = None,
-                 image_size=None, undistort_every: int = 1, undistort_scale: float = 0.5,
+                 image_size=None, undistort_every: int = 1, undistort_scale: float | None = None,
                  history: int = 30, log_images: bool = True, encoder_live: bool = True,
                  masks: bool = False):
         self.rec = rec
@@ -121,9 +141,7 @@ class ReplayLogger:
             tuple(image_size) if image_size is not None else None)
         self._und_size = None
         if camera is not None:
-            w, h = camera.image_size
-            self._und_size = (max(16, int(round(w * undistort_scale))),
-                              max(16, int(round(h * undistort_scale))))
+            self._und_size = undistorted_view_size(camera.image_size, undistort_scale)
 
     # -- static ---------------------------------------------------------------
     def log_static(self) -> None:
