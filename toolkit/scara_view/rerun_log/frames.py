@@ -72,6 +72,15 @@ def undistorted_view_size(image_size, scale: float | None = None) -> tuple[int, 
     return max(16, int(round(w * scale))), max(16, int(round(h * scale)))
 
 
+def _frozen(value):
+    """A hashable stand-in for a field value (lists of colours, radii, labels)."""
+    if isinstance(value, np.ndarray):
+        return (value.shape, value.tobytes())
+    if isinstance(value, (list, tuple)):
+        return tuple(_frozen(v) for v in value)
+    return value
+
+
 def _jpeg(image: np.ndarray, quality: int = 85) -> bytes:
     ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, quality])
     if not ok:
@@ -136,12 +145,29 @@ class ReplayLogger:
         self._particles_shown: set[tuple[str, str]] = set()
         self._band_styled: set[str] = set()
         self._ellipse_shown: set[tuple[str, str]] = set()
+        self._styles: dict[tuple, list] = {}
         self._frame_wh = tuple(camera.image_size if camera is not None else (image_size or (1e9, 1e9)))
         self._image_size = tuple(camera.image_size) if camera is not None else (
             tuple(image_size) if image_size is not None else None)
         self._und_size = None
         if camera is not None:
             self._und_size = undistorted_view_size(camera.image_size, undistort_scale)
+
+    def _style(self, archetype, **fields) -> list:
+        """The component batches of `fields` of `archetype`, converted once and reused.
+
+        Colours, radii and labels repeat from frame to frame (a few values per
+        entity: the pipeline's colour, a status's shade, the marker names);
+        converting them to Arrow costs more than logging them, so each
+        distinct set is converted once and logged beside the frame's positions.
+        """
+        key = (archetype, tuple(sorted((k, _frozen(v)) for k, v in fields.items())))
+        got = self._styles.get(key)
+        if got is None:
+            if len(self._styles) > 512:  # labels that change (reasons) must not pile up
+                self._styles.clear()
+            got = self._styles[key] = list(archetype.from_fields(**fields).as_component_batches())
+        return got
 
     # -- static ---------------------------------------------------------------
     def log_static(self) -> None:
@@ -263,8 +289,9 @@ class ReplayLogger:
             xy = self.camera.pixel_to_normalized(np.array([me.uv for me in ms]))
             uv = xy @ P[:2, :2].T + P[:2, 2]
             i = self.keys.index(key)
-            self.rec.log(path, rr.Points2D(uv, colors=[status_colour(i, me.status) for me in ms],
-                                           labels=[me.name for me in ms], radii=[4.0]))
+            self.rec.log(path, rr.Points2D(uv), self._style(
+                rr.Points2D, colors=[status_colour(i, me.status) for me in ms],
+                labels=[me.name for me in ms], radii=[4.0]))
 
     def flush_series(self) -> None:
         """Send the series queued so far (before the recording is flushed to its file)."""
@@ -332,8 +359,9 @@ class ReplayLogger:
             return
         elbow, tip = forward_kinematics(enc[0], enc[1], self.manifest.link_lengths_mm)
         arm = np.array([[0, 0, 0], [*elbow, 0], [*tip, 0]], dtype=np.float64)
-        rec.log(paths.WORLD_ENCODER_ARM, rr.LineStrips3D([arm], colors=[ENCODER_COLOUR], radii=[3.0],
-                                                         labels=["encoders"], show_labels=True))
+        rec.log(paths.WORLD_ENCODER_ARM, rr.LineStrips3D([arm]), self._style(
+            rr.LineStrips3D, colors=[ENCODER_COLOUR], radii=[3.0], labels=["encoders"],
+            show_labels=True))
         if self.camera is not None and self.plane is not None:
             self._log_encoder_markers(self.plane.world_to_pixel(self.camera, arm[:, :2]))
 
@@ -354,10 +382,10 @@ class ReplayLogger:
                 labels.append(f"{m.name} (encoders)")
         rec = self.rec
         if rings:
-            rec.log(paths.CAMERA_ENCODER, rr.LineStrips2D(rings, colors=[ENCODER_COLOUR],
-                                                          radii=[1.2]))
-            rec.log(paths.CAMERA_ENCODER_LABELS, rr.Points2D(
-                np.array(centres), radii=[1.5], colors=[ENCODER_COLOUR], labels=labels,
+            rec.log(paths.CAMERA_ENCODER, rr.LineStrips2D(rings), self._style(
+                rr.LineStrips2D, colors=[ENCODER_COLOUR], radii=[1.2]))
+            rec.log(paths.CAMERA_ENCODER_LABELS, rr.Points2D(np.array(centres)), self._style(
+                rr.Points2D, radii=[1.5], colors=[ENCODER_COLOUR], labels=labels,
                 show_labels=True))
         else:
             rec.log(paths.CAMERA_ENCODER, rr.Clear(recursive=False))
@@ -406,8 +434,8 @@ class ReplayLogger:
                     lost_labels.append(f"{m.name} lost: {short_reason(me.reason, 28) or 'not found'}")
             path = paths.camera(key, f"tracks/{m.name}")
             if len(hist) >= 2:
-                rec.log(path, rr.LineStrips2D([np.array(hist)], colors=[lighter(col, 0.25)],
-                                              radii=[1.0]))
+                rec.log(path, rr.LineStrips2D([np.array(hist)]), self._style(
+                    rr.LineStrips2D, colors=[lighter(col, 0.25)], radii=[1.0]))
             else:
                 rec.log(path, rr.Clear(recursive=False))
             outline = None if est.joints is None else est.joints.outlines.get(m.name)
@@ -416,18 +444,17 @@ class ReplayLogger:
             if self.masks:
                 self._log_mask(key, m, me, frame)
         if pts:
-            rec.log(paths.camera(key, "markers"),
-                    rr.Points2D(np.array(pts), colors=cols, labels=labels, radii=radii,
-                                show_labels=True))
+            rec.log(paths.camera(key, "markers"), rr.Points2D(np.array(pts)), self._style(
+                rr.Points2D, colors=cols, labels=labels, radii=radii, show_labels=True))
         else:
             rec.log(paths.camera(key, "markers"), rr.Clear(recursive=False))
         lost_path = paths.camera(key, "lost")
         if lost_rings:
-            rec.log(lost_path, rr.LineStrips2D(lost_rings, colors=[status_colour(i, "lost")],
-                                               radii=[1.0]))
-            rec.log(f"{lost_path}/why", rr.Points2D(np.array(lost_at), radii=[1.0],
-                                                    colors=[status_colour(i, "lost")],
-                                                    labels=lost_labels, show_labels=True))
+            rec.log(lost_path, rr.LineStrips2D(lost_rings), self._style(
+                rr.LineStrips2D, colors=[status_colour(i, "lost")], radii=[1.0]))
+            rec.log(f"{lost_path}/why", rr.Points2D(np.array(lost_at)), self._style(
+                rr.Points2D, radii=[1.0], colors=[status_colour(i, "lost")], labels=lost_labels,
+                show_labels=True))
             self._shown.add(lost_path)
         elif lost_path in self._shown:
             rec.log(lost_path, rr.Clear(recursive=True))
@@ -435,8 +462,8 @@ class ReplayLogger:
         cand = [me.observation.candidates for me in est.markers.values()
                 if me.observation is not None and len(me.observation.candidates)]
         if cand:
-            rec.log(paths.camera(key, "candidates"),
-                    rr.Points2D(np.concatenate(cand), colors=[CANDIDATE_COLOUR], radii=[2.5]))
+            rec.log(paths.camera(key, "candidates"), rr.Points2D(np.concatenate(cand)),
+                    self._style(rr.Points2D, colors=[CANDIDATE_COLOUR], radii=[2.5]))
         else:
             rec.log(paths.camera(key, "candidates"), rr.Clear(recursive=False))
         self._log_world(key, est)
@@ -486,8 +513,9 @@ class ReplayLogger:
         if outline is not None and len(outline) >= 2 and np.ptp(outline, axis=0).max() <= max(
                 self._frame_wh):
             col = lighter(pipeline_colour(self.keys.index(key)), 0.45)
-            self.rec.log(path, rr.LineStrips2D([np.asarray(outline)], colors=[col],
-                                               labels=[f"{name} prior 2-sigma"], show_labels=False))
+            self.rec.log(path, rr.LineStrips2D([np.asarray(outline)]), self._style(
+                rr.LineStrips2D, colors=[col], labels=[f"{name} prior 2-sigma"],
+                show_labels=False))
             self._ellipse_shown.add((key, name))
             return
         if me.status == "predicted" and me.track is not None:
@@ -496,8 +524,8 @@ class ReplayLogger:
                 ell = None  # wider than the frame: it would say nothing, only clutter
             if ell is not None:
                 col = lighter(pipeline_colour(self.keys.index(key)), 0.45)
-                self.rec.log(path, rr.LineStrips2D([ell], colors=[col],
-                                                   labels=[f"{name} 2-sigma"], show_labels=False))
+                self.rec.log(path, rr.LineStrips2D([ell]), self._style(
+                    rr.LineStrips2D, colors=[col], labels=[f"{name} 2-sigma"], show_labels=False))
                 self._ellipse_shown.add((key, name))
                 return
         if shown:
@@ -533,12 +561,12 @@ class ReplayLogger:
             measured = est.status == "measured"
             col = pipeline_colour(i) if measured else lighter(pipeline_colour(i), 0.45)
             label = key if measured else f"{key} (predicted)"
-            rec.log(paths.world(key, "arm"), rr.LineStrips3D([arm], colors=[col],
-                                                             radii=[3.0 if measured else 1.5],
-                                                             labels=[label], show_labels=True))
-            rec.log(paths.world(key, "markers"),
-                    rr.Points3D(arm, colors=[MARKER_COLOUR[m.role] for m in self.manifest.markers[:n]],
-                                radii=[12.5 if measured else 7.0]))
+            rec.log(paths.world(key, "arm"), rr.LineStrips3D([arm]), self._style(
+                rr.LineStrips3D, colors=[col], radii=[3.0 if measured else 1.5], labels=[label],
+                show_labels=True))
+            rec.log(paths.world(key, "markers"), rr.Points3D(arm), self._style(
+                rr.Points3D, colors=[MARKER_COLOUR[m.role] for m in self.manifest.markers[:n]],
+                radii=[12.5 if measured else 7.0]))
         else:
             rec.log(paths.world(key, "arm"), rr.Clear(recursive=False))
             rec.log(paths.world(key, "markers"), rr.Clear(recursive=False))
