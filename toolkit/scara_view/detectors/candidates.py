@@ -22,7 +22,7 @@ from .base import (
 from .colour import hsv_mask, hysteresis_mask
 from .limb import lens_limb, not_a_circle, refine_limb
 from .shape import circularity, contour_centre, lens_circularity
-from .silhouette import rough_cone
+from .silhouette import pixel_rays, rough_cone
 from .smear import edge_is_smeared, motion_smear, refine_blurred
 
 RUN_ON_RETRY = (0.9, 0.6)
@@ -176,9 +176,11 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
             continue
         cone = None
         if camera is not None:
-            cone = rough_cone(camera, c.reshape(-1, 2).astype(np.float64) + off)
+            outline = c.reshape(-1, 2).astype(np.float64) + off
+            rays = pixel_rays(camera, outline)  # once, for the cone and the roundness
+            cone = rough_cone(camera, outline, rays=rays)
         circ = (circularity(c, area) if cone is None
-                else lens_circularity(camera, c.reshape(-1, 2).astype(np.float64) + off, cone[0]))
+                else lens_circularity(camera, outline, cone[0], rays=rays))
         if circ < min_circularity:
             shape_rejects.append(circ)
             continue

@@ -63,14 +63,15 @@ def contour_centre(contour: np.ndarray, method: str = "circle") -> tuple[np.ndar
             float(np.sqrt(m["m00"] / np.pi)) + 0.5)
 
 
-def lens_circularity(camera, outline, axis) -> float:
+def lens_circularity(camera, outline, axis, rays=None) -> float:
     """`circularity` of a blob's outline (raw pixels ``(N, 2)``) on the tangent plane of `axis`.
 
     There a sphere's silhouette is round wherever it lies in the image
     (`silhouette.gnomonic`), so the shape test does not turn away a marker
-    that the lens squeezed near the edge of a wide fisheye.
+    that the lens squeezed near the edge of a wide fisheye. `rays`, if given, are
+    `silhouette.pixel_rays` of `outline`.
     """
-    g = gnomonic(camera, outline, axis)
+    g = gnomonic(camera, outline, axis, rays=rays)
     if not np.isfinite(g).all() or len(g) < 3:
         return 0.0
     pts = g.astype(np.float32).reshape(-1, 1, 2)

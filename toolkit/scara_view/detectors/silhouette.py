@@ -49,13 +49,19 @@ def pixel_rays(camera, uv) -> np.ndarray:
     return rays / np.linalg.norm(rays, axis=1, keepdims=True)
 
 
+def _cross(a, b) -> np.ndarray:
+    """``a x b`` of two 3-vectors (the terms of `np.cross`, without its overhead on one pair)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 def _basis(axis) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors orthogonal to `axis` and to each other (``e1`` in the image's u sense)."""
     a = np.asarray(axis, dtype=np.float64)
     ref = np.array([0.0, 1.0, 0.0]) if abs(a[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    e1 = np.cross(ref, a)
+    e1 = _cross(ref, a)
     e1 /= np.linalg.norm(e1)
-    return e1, np.cross(a, e1)
+    return e1, _cross(a, e1)
 
 
 def cone_rays(axis, half_angle: float, n: int = 48) -> np.ndarray:
@@ -176,28 +182,32 @@ def fit_cone_consensus(rays, scale, tol_px: float = 0.5, n_random: int = 40, see
     return axis, half, float(np.sqrt(np.mean(res ** 2))), kept
 
 
-def gnomonic(camera, points, axis) -> np.ndarray:
+def gnomonic(camera, points, axis, rays=None) -> np.ndarray:
     """Raw pixels ``(N, 2)`` on the plane tangent to the view sphere at `axis`, in pixels.
 
     Each pixel's ray ``r`` is expressed in a frame whose ``z`` is `axis` and
     divided by its ``z`` (a pinhole camera turned towards `axis`), scaled by
     the mean focal length. A sphere whose centre lies along `axis` is an
     exact circle there, whatever the lens did to it: the place to judge a
-    blob's roundness.
+    blob's roundness. `rays`, if given, are `pixel_rays` of `points` (computed once
+    by a caller that needs them too).
     """
     a = np.asarray(axis, dtype=np.float64)
     a = a / np.linalg.norm(a)
     e1, e2 = _basis(a)
-    r = pixel_rays(camera, points)
+    r = pixel_rays(camera, points) if rays is None else rays
     z = r @ a
     f = 0.5 * (camera.K[0, 0] + camera.K[1, 1])
     with np.errstate(invalid="ignore", divide="ignore"):
         return f * np.stack([r @ e1, r @ e2], axis=1) / z[:, None]
 
 
-def rough_cone(camera, points) -> tuple[np.ndarray, float] | None:
-    """A first cone from outline pixels (a blob's contour): least squares, or None."""
-    rays = pixel_rays(camera, points)
+def rough_cone(camera, points, rays=None) -> tuple[np.ndarray, float] | None:
+    """A first cone from outline pixels (a blob's contour): least squares, or None.
+
+    `rays`, if given, are `pixel_rays` of `points`.
+    """
+    rays = pixel_rays(camera, points) if rays is None else rays
     rays = rays[np.isfinite(rays).all(axis=1)]
     if len(rays) < 3:
         return None
