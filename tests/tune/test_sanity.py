@@ -48,3 +48,25 @@ def test_nothing_to_say_when_nothing_moves_or_nothing_is_still(markers):
                              seed=i))
     assert chk.lines() == []
     assert np.isfinite(chk.shares[0]).all()
+
+
+def test_a_replay_of_large_frames_looks_at_one_frame_in_every(markers):
+    from types import SimpleNamespace
+
+    from scara_view.tune.sanity import FIRST_FRAMES, sample_every
+
+    assert sample_every((640, 480)) == 1
+    assert sample_every((1920, 1440)) == 9
+    sized = [replace(m, diameter_px=(20.0, 60.0)) for m in markers]
+    chk = ColourSanity(sized, "S", every=4)
+    lamp = Sphere((560.0, 60.0), 15.0, RED_BGR)
+    for i in range(12):
+        img = render_frame((640, 480), [Sphere((100.0 + 40 * i, 300.0), 18.0, RED_BGR), lamp],
+                           seed=i)
+        chk.consume(SimpleNamespace(ok=True, image=img))
+    chk.consume(SimpleNamespace(ok=False, image=None))  # unreadable: not offered
+    # The first frames, then frames 4 and 8 of the 12 readable ones.
+    assert chk.n == FIRST_FRAMES + 2
+    lines = chk.lines()
+    assert len(lines) == 1, lines
+    assert f"in all {chk.n} frames looked at (one in 4)" in lines[0]

@@ -14,6 +14,11 @@ usually share one):
   the base is the base marker itself, which never moves, and is not reported.)
 
 `lines` returns one line per finding, each with the fix: ``scara-view tune``.
+
+Reducing a frame reads all of it (``INTER_AREA``: about 4 ms at 1920x1440), so
+a replay of large frames looks at one frame in ``every`` (`sample_every`:
+about `WORK_PIXELS` of reduction per replayed frame), and at its first
+`FIRST_FRAMES` frames.
 """
 
 from __future__ import annotations
@@ -27,6 +32,14 @@ WORK_WIDTH = 320
 MAX_SHARE = 0.03
 MIN_MOVES = 2      # frames whose masks changed, before still blobs are looked for
 MAX_BLOBS = 2      # still blobs reported per colour
+WORK_PIXELS = 640 * 480  # frame pixels reduced per replayed frame, on average
+FIRST_FRAMES = 3   # frames always looked at, before sampling starts
+
+
+def sample_every(image_size) -> int:
+    """Look at one frame in this many for frames of `image_size` ``(w, h)`` (`WORK_PIXELS`)."""
+    w, h = image_size
+    return max(1, int(round(w * h / WORK_PIXELS)))
 
 
 class ColourSanity:
@@ -42,9 +55,12 @@ class ColourSanity:
         Where the base marker is in the image (from the calibration): a still
         blob there is the base itself; without it, a still blob of the base's
         colour is reported "unless it is the base marker".
+    every : int
+        `consume` looks at one readable frame in `every` (after the first
+        `FIRST_FRAMES`); `add` takes every frame it is given.
     """
 
-    def __init__(self, markers, session_root: str = "SESSION", base_px=None):
+    def __init__(self, markers, session_root: str = "SESSION", base_px=None, every: int = 1):
         self.root = str(session_root)
         self.base_px = None if base_px is None else np.asarray(base_px, float).reshape(2)
         groups: dict[bytes, list] = {}
@@ -56,6 +72,8 @@ class ColourSanity:
         self.last: list[np.ndarray | None] = [None] * len(self.groups)
         self.moves = [0] * len(self.groups)
         self.n = 0
+        self.every = max(1, int(every))
+        self._offered = 0  # readable frames `consume` was given
         self.scale = 1.0
         self.image_shape = None
 
@@ -80,9 +98,11 @@ class ColourSanity:
         self.n += 1
 
     def consume(self, frame, *_):
-        """A replay consumer: ``consume(frame, estimates, encoder)``."""
+        """A replay consumer: ``consume(frame, estimates, encoder)``; one frame in `every`."""
         if frame.ok:
-            self.add(frame.image)
+            if self._offered < FIRST_FRAMES or self._offered % self.every == 0:
+                self.add(frame.image)
+            self._offered += 1
 
     def lines(self) -> list[str]:
         """One line per finding, with the fix."""
@@ -91,6 +111,8 @@ class ColourSanity:
         out = []
         h, w = self.image_shape
         fix = f"`scara-view tune {self.root}` learns them from a few clicked frames"
+        seen = f"{self.n} frames" + (f" looked at (one in {self.every})" if self._offered > self.n
+                                     else "")
         for g, ms in enumerate(self.groups):
             names = "/".join(m.name for m in ms)
             dmax = max((m.diameter_px[1] for m in ms if m.diameter_px is not None),
@@ -99,12 +121,12 @@ class ColourSanity:
             share = float(np.median(self.shares[g]))
             if share > limit:
                 out.append(f"{names}: its HSV ranges take {100 * share:.1f} % of the frame "
-                           f"(median of {self.n}), far more than a marker: narrow them; {fix}")
+                           f"(median of {seen}), far more than a marker: narrow them; {fix}")
             if self.n >= 3 and max(self.moves) >= MIN_MOVES and self.always[g] is not None:
-                out.extend(self._still(ms, names, g, fix))
+                out.extend(self._still(ms, names, g, fix, seen))
         return out
 
-    def _still(self, ms, names, g, fix) -> list[str]:
+    def _still(self, ms, names, g, fix, seen) -> list[str]:
         s = self.scale
         dmin = min((m.diameter_px[0] for m in ms if m.diameter_px is not None), default=6.0)
         least = max(4.0, 0.5 * np.pi * (dmin * s / 2) ** 2)
@@ -125,7 +147,7 @@ class ColourSanity:
         for d, u, v in blobs[:MAX_BLOBS]:
             who = " (unless it is the base marker)" if base and self.base_px is None else ""
             out.append(f"{names}: a blob of its colour, about {d:.0f} px across, sits still at "
-                       f"({u:.0f}, {v:.0f}) in all {self.n} frames while the arm moves{who}: "
+                       f"({u:.0f}, {v:.0f}) in all {seen} while the arm moves{who}: "
                        f"if the ranges take it, {fix}")
         if len(blobs) > MAX_BLOBS:
             out.append(f"{names}: ... and {len(blobs) - MAX_BLOBS} more still blob(s) of its colour")
@@ -157,4 +179,4 @@ def for_session(session) -> ColourSanity | None:
         base_px = plane.world_to_pixel(cam, np.zeros((1, 2)))[0]
         if not np.isfinite(base_px).all():
             base_px = None
-    return ColourSanity(markers, session.root, base_px)
+    return ColourSanity(markers, session.root, base_px, every=sample_every(size))
