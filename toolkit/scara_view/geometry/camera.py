@@ -121,11 +121,13 @@ class CameraModel:
         pts = uv.reshape(-1, 1, 2)
         out = np.full_like(pts, np.nan)
         ok = np.isfinite(pts).all(axis=2).ravel()
+        xd = self._pixel_to_distorted(pts[ok].reshape(-1, 2))
         # Beyond the radius where the lens model folds back there is no unique ray.
-        ok[ok] &= self._distorted_radius(pts[ok].reshape(-1, 2)) <= self.distorted_radius_limit()
+        inside = np.hypot(xd[:, 0], xd[:, 1]) <= self.distorted_radius_limit()
+        ok[ok] = inside
         if ok.any():
             undistort = cv2.fisheye.undistortPoints if self.model == "fisheye" else cv2.undistortPoints
-            xd = self._pixel_to_distorted(pts[ok].reshape(-1, 2)).reshape(-1, 1, 2)
+            xd = xd[inside].reshape(-1, 1, 2)
             xy = undistort(xd, _EYE3, self.D, criteria=_UNDISTORT_CRITERIA)
             if self.model == "pinhole":
                 xy = self._newton_polish(xy.reshape(-1, 2), xd.reshape(-1, 2)).reshape(-1, 1, 2)
