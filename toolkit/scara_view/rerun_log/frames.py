@@ -239,8 +239,9 @@ class ReplayLogger:
                 self._log_undistorted_markers(estimates)
         if self.encoder_live:
             self._log_encoder(enc)
-        in_view = None
-        if self.camera is not None and self.plane is not None and np.isfinite(enc).all():
+        in_view = None  # where the encoders put the markers: only a gap's event needs it
+        if (self.camera is not None and self.plane is not None and np.isfinite(enc).all()
+                and any(est.status != "measured" for est in estimates)):
             in_view = encoder_visibility(enc[None], self.manifest.link_lengths_mm, self.camera,
                                          self.plane)[0]
         for key, est in zip(self.keys, estimates, strict=True):
