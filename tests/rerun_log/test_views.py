@@ -65,7 +65,11 @@ def test_the_encoders_markers_are_labelled_rings_and_arrows_off_the_image(views,
     assert len(_col(rings, ":strips")) == 3  # base, elbow, tip in view
     labels = _col(_at(reader, "/" + paths.CAMERA_ENCODER_LABELS, 0), ":labels")
     assert labels == ["base (encoders)", "elbow (encoders)", "tip (encoders)"]
-    # Frame 3: elbow and tip are off the image: arrows inside it, pointing where they are.
+    # Frame 3: elbow and tip are off the image: one ring, one label, and arrows inside it,
+    # pointing where they are.
+    assert len(_at(reader, "/" + paths.CAMERA_ENCODER, 3)["LineStrips2D:strips"]) == 1
+    assert _col(_at(reader, "/" + paths.CAMERA_ENCODER_LABELS, 3), ":labels") == [
+        "base (encoders)"]
     arrows = _at(reader, "/" + paths.CAMERA_ENCODER_OFF, 3)
     assert arrows is not None
     assert _col(arrows, ":labels") == ["elbow (encoders): off the image",

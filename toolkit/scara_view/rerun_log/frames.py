@@ -25,6 +25,7 @@ from ..pipeline.estimate import FrameEstimate
 from ..session.frames import Frame
 from ..session.manifest import Manifest
 from . import paths
+from .columns import RowColumns
 from .overlays import edge_pointer, ring, short_reason
 from .series import SeriesColumns
 from .style import (
@@ -139,6 +140,14 @@ class ReplayLogger:
         self.history = {(k, m.name): deque(maxlen=history) for k in self.keys
                         for m in manifest.markers}
         self._series = SeriesColumns(rec)
+        # The encoders' overlays change every frame but only in their positions: columns.
+        self._encoder_cols = {"arm": RowColumns(rec, paths.WORLD_ENCODER_ARM, rr.LineStrips3D,
+                                                {"strips": None})}
+        if camera is not None and plane is not None:
+            self._encoder_cols["rings"] = RowColumns(rec, paths.CAMERA_ENCODER, rr.LineStrips2D,
+                                                     {"strips": None})
+            self._encoder_cols["labels"] = RowColumns(rec, paths.CAMERA_ENCODER_LABELS,
+                                                      rr.Points2D, {"positions": 2, "labels": None})
         self._now = (0, 0.0)  # frame index and time of the frame being logged
         self._pool: ThreadPoolExecutor | None = None
         self._pending: Future | None = None
@@ -185,6 +194,15 @@ class ReplayLogger:
             circle = c + r * np.stack([np.cos(a), np.sin(a)], 1)
             rec.log(paths.CAMERA_CIRCLE, rr.LineStrips2D([circle], colors=[(255, 255, 255, 120)],
                                                          labels=["fisheye circle"]), static=True)
+        # The encoders' overlays: their style once, their positions per frame (`RowColumns`).
+        rec.log(paths.WORLD_ENCODER_ARM, rr.LineStrips3D.from_fields(
+            colors=[ENCODER_COLOUR], radii=[3.0], labels=["encoders"], show_labels=True),
+            static=True)
+        if "rings" in self._encoder_cols:
+            rec.log(paths.CAMERA_ENCODER, rr.LineStrips2D.from_fields(
+                colors=[ENCODER_COLOUR], radii=[1.2]), static=True)
+            rec.log(paths.CAMERA_ENCODER_LABELS, rr.Points2D.from_fields(
+                radii=[1.5], colors=[ENCODER_COLOUR], show_labels=True), static=True)
         for j in paths.JOINT_NAMES:
             # Wide and half transparent: an estimate on top of it stays visible.
             rec.log(paths.joint(j, "encoder"),
@@ -295,13 +313,16 @@ class ReplayLogger:
                 labels=[me.name for me in ms], radii=[4.0]))
 
     def flush_series(self) -> None:
-        """Send the series queued so far (before the recording is flushed to its file)."""
+        """Send the series and the encoders' overlays queued so far (before the recording is
+        flushed to its file)."""
         self._series.flush()
+        for cols in self._encoder_cols.values():
+            cols.flush()
 
     def close(self) -> None:
         """Send the queued series, wait for the last undistorted frame; call before the
         recording is flushed or closed."""
-        self._series.flush()
+        self.flush_series()
         try:
             if self._pending is not None:
                 self._pending.result()
@@ -351,19 +372,20 @@ class ReplayLogger:
         rec = self.rec
         for j, v in zip(paths.JOINT_NAMES, enc, strict=True):
             self._scalar(paths.joint(j, "encoder"), np.degrees(v))  # NaN: not covered
-        if not np.isfinite(enc).all():
-            rec.log(paths.WORLD_ENCODER_ARM, rr.Clear(recursive=False))
-            if self.camera is not None:
-                for path in (paths.CAMERA_ENCODER, paths.CAMERA_ENCODER_LABELS,
-                             paths.CAMERA_ENCODER_OFF):
-                    rec.log(path, rr.Clear(recursive=False))
+        cols = self._encoder_cols
+        if not np.isfinite(enc).all():  # not covered: empty rows, nothing drawn
+            cols["arm"].add(*self._now, strips=[])
+            if "rings" in cols:
+                cols["rings"].add(*self._now, strips=[])
+                cols["labels"].add(*self._now, positions=[], labels=[])
+            if paths.CAMERA_ENCODER_OFF in self._shown:
+                rec.log(paths.CAMERA_ENCODER_OFF, rr.Clear(recursive=False))
+                self._shown.discard(paths.CAMERA_ENCODER_OFF)
             return
         elbow, tip = forward_kinematics(enc[0], enc[1], self.manifest.link_lengths_mm)
         arm = np.array([[0, 0, 0], [*elbow, 0], [*tip, 0]], dtype=np.float64)
-        rec.log(paths.WORLD_ENCODER_ARM, rr.LineStrips3D([arm]), self._style(
-            rr.LineStrips3D, colors=[ENCODER_COLOUR], radii=[3.0], labels=["encoders"],
-            show_labels=True))
-        if self.camera is not None and self.plane is not None:
+        cols["arm"].add(*self._now, strips=[arm])
+        if "rings" in cols:
             self._log_encoder_markers(self.plane.world_to_pixel(self.camera, arm[:, :2]))
 
     def _log_encoder_markers(self, uv: np.ndarray) -> None:
@@ -382,15 +404,8 @@ class ReplayLogger:
                 centres.append(p - [0.0, 30.0])
                 labels.append(f"{m.name} (encoders)")
         rec = self.rec
-        if rings:
-            rec.log(paths.CAMERA_ENCODER, rr.LineStrips2D(rings), self._style(
-                rr.LineStrips2D, colors=[ENCODER_COLOUR], radii=[1.2]))
-            rec.log(paths.CAMERA_ENCODER_LABELS, rr.Points2D(np.array(centres)), self._style(
-                rr.Points2D, radii=[1.5], colors=[ENCODER_COLOUR], labels=labels,
-                show_labels=True))
-        else:
-            rec.log(paths.CAMERA_ENCODER, rr.Clear(recursive=False))
-            rec.log(paths.CAMERA_ENCODER_LABELS, rr.Clear(recursive=False))
+        self._encoder_cols["rings"].add(*self._now, strips=rings)
+        self._encoder_cols["labels"].add(*self._now, positions=centres, labels=labels)
         if arrows:
             rec.log(paths.CAMERA_ENCODER_OFF, rr.Arrows2D(
                 origins=[a[0][0] for a in arrows], vectors=[a[0][1] for a in arrows],
@@ -652,7 +667,7 @@ class ReplayLogger:
             self._log_encoder(enc[i])
             for key, a in zip(self.keys, arrays, strict=True):
                 self._log_errors(key, a["joints"][i], a["joint_status"][i], a["tip"][i], enc[i])
-        self._series.flush()
+        self.flush_series()
 
     def _scalar(self, path: str, value: float) -> None:
         """One value of a series at the current frame (sent in columns, `SeriesColumns`)."""
