@@ -29,8 +29,9 @@ class RowColumns:
         E.g. ``rr.LineStrips2D``; its ``columns(**fields)`` makes the columns.
     fields : dict
         Field name -> dimension of one instance for fields of vectors
-        (``{"positions": 2}``), or None for fields taken as lists (strips,
-        labels).
+        (``{"positions": 2}``), ``"rgba"`` for colours (tuples of 3 or 4
+        values, sent as packed RGBA), or None for fields taken as lists
+        (strips, labels, radii).
     max_rows, max_age_s : int, float
         Send once this many rows wait, or when the oldest is this old.
     """
@@ -77,11 +78,21 @@ class RowColumns:
         cols = {}
         for f, dim in self.fields.items():
             items = self._items[f]
-            cols[f] = (np.asarray(items, dtype=np.float64).reshape(-1, dim) if dim is not None
-                       else items)
+            if dim == "rgba":
+                cols[f] = np.asarray([_packed(c) for c in items], dtype=np.uint32)
+            elif dim is not None:
+                cols[f] = np.asarray(items, dtype=np.float64).reshape(-1, dim)
+            else:
+                cols[f] = items
         self.rec.send_columns(
             self.path,
             indexes=[rr.TimeColumn("frame", sequence=np.asarray(self._frames, np.int64)),
                      rr.TimeColumn("time", duration=np.asarray(self._times, np.float64))],
             columns=self.archetype.columns(**cols).partition(self._lengths))
         self._clear()
+
+
+def _packed(colour) -> int:
+    """``0xRRGGBBAA`` of an RGB or RGBA tuple (opaque when it has no alpha)."""
+    r, g, b, *a = (int(v) for v in colour)
+    return (r << 24) | (g << 16) | (b << 8) | (a[0] if a else 255)

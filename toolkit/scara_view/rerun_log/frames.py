@@ -89,6 +89,14 @@ def _jpeg(image: np.ndarray, quality: int = 85) -> bytes:
     return buf.tobytes()
 
 
+# The fields of the overlays sent as columns (`columns.RowColumns`).
+_STRIPS = {"strips": None}
+_LABELS = {"positions": 2, "labels": None}
+_MARKER_FIELDS = {"positions": 2, "colors": "rgba", "labels": None, "radii": None}
+_ARM_FIELDS = {"strips": None, "colors": "rgba", "radii": None, "labels": None}
+_POINTS3D_FIELDS = {"positions": 3, "colors": "rgba", "radii": None}
+
+
 class ReplayLogger:
     """Log frames and estimates of one or more pipelines.
 
@@ -140,14 +148,9 @@ class ReplayLogger:
         self.history = {(k, m.name): deque(maxlen=history) for k in self.keys
                         for m in manifest.markers}
         self._series = SeriesColumns(rec)
-        # The encoders' overlays change every frame but only in their positions: columns.
-        self._encoder_cols = {"arm": RowColumns(rec, paths.WORLD_ENCODER_ARM, rr.LineStrips3D,
-                                                {"strips": None})}
-        if camera is not None and plane is not None:
-            self._encoder_cols["rings"] = RowColumns(rec, paths.CAMERA_ENCODER, rr.LineStrips2D,
-                                                     {"strips": None})
-            self._encoder_cols["labels"] = RowColumns(rec, paths.CAMERA_ENCODER_LABELS,
-                                                      rr.Points2D, {"positions": 2, "labels": None})
+        # Overlays that change every frame go out as columns once a second (`RowColumns`).
+        self._columns: dict[str, RowColumns] = {}
+        self._encoder_rings = camera is not None and plane is not None
         self._now = (0, 0.0)  # frame index and time of the frame being logged
         self._pool: ThreadPoolExecutor | None = None
         self._pending: Future | None = None
@@ -161,6 +164,14 @@ class ReplayLogger:
         self._und_size = None
         if camera is not None:
             self._und_size = undistorted_view_size(camera.image_size, undistort_scale)
+
+    def _row(self, path: str, archetype, fields: dict, **values) -> None:
+        """One row of `path` at the current frame, sent later with its neighbours
+        (`columns.RowColumns`; `fields` as it takes them). Empty values: nothing drawn."""
+        cols = self._columns.get(path)
+        if cols is None:
+            cols = self._columns[path] = RowColumns(self.rec, path, archetype, fields)
+        cols.add(*self._now, **values)
 
     def _style(self, archetype, **fields) -> list:
         """The component batches of `fields` of `archetype`, converted once and reused.
@@ -198,7 +209,7 @@ class ReplayLogger:
         rec.log(paths.WORLD_ENCODER_ARM, rr.LineStrips3D.from_fields(
             colors=[ENCODER_COLOUR], radii=[3.0], labels=["encoders"], show_labels=True),
             static=True)
-        if "rings" in self._encoder_cols:
+        if self._encoder_rings:
             rec.log(paths.CAMERA_ENCODER, rr.LineStrips2D.from_fields(
                 colors=[ENCODER_COLOUR], radii=[1.2]), static=True)
             rec.log(paths.CAMERA_ENCODER_LABELS, rr.Points2D.from_fields(
@@ -221,6 +232,16 @@ class ReplayLogger:
                 rec.log(paths.error(j, k), rr.SeriesLines(colors=[shade], names=[f"{j} error {k}"]),
                         static=True)
             rec.log(paths.error("tip_mm", k), rr.SeriesLines(colors=[col], names=[f"tip mm {k}"]),
+                    static=True)
+            # What does not change on the overlays sent as columns.
+            for m in self.manifest.markers:
+                rec.log(paths.camera(k, f"tracks/{m.name}"), rr.LineStrips2D.from_fields(
+                    colors=[lighter(col, 0.25)], radii=[1.0]), static=True)
+            rec.log(paths.camera(k, "markers"), rr.Points2D.from_fields(show_labels=True),
+                    static=True)
+            rec.log(paths.camera(k, "candidates"), rr.Points2D.from_fields(
+                colors=[CANDIDATE_COLOUR], radii=[2.5]), static=True)
+            rec.log(paths.world(k, "arm"), rr.LineStrips3D.from_fields(show_labels=True),
                     static=True)
             for m in self.manifest.markers:
                 # Coloured by pipeline; the marker is its level's offset and its name.
@@ -301,22 +322,20 @@ class ReplayLogger:
         for key, est in zip(self.keys, estimates, strict=True):
             ms = [me for me in est.markers.values()
                   if me.status != "lost" and np.all(np.isfinite(me.uv))]
-            path = paths.undistorted(key, "markers")
-            if not ms:
-                self.rec.log(path, rr.Clear(recursive=False))
-                continue
-            xy = self.camera.pixel_to_normalized(np.array([me.uv for me in ms]))
-            uv = xy @ P[:2, :2].T + P[:2, 2]
+            uv = np.empty((0, 2))
+            if ms:
+                xy = self.camera.pixel_to_normalized(np.array([me.uv for me in ms]))
+                uv = xy @ P[:2, :2].T + P[:2, 2]
             i = self.keys.index(key)
-            self.rec.log(path, rr.Points2D(uv), self._style(
-                rr.Points2D, colors=[status_colour(i, me.status) for me in ms],
-                labels=[me.name for me in ms], radii=[4.0]))
+            self._row(paths.undistorted(key, "markers"), rr.Points2D, _MARKER_FIELDS,
+                      positions=uv, colors=[status_colour(i, me.status) for me in ms],
+                      labels=[me.name for me in ms], radii=[4.0] * len(ms))
 
     def flush_series(self) -> None:
         """Send the series and the encoders' overlays queued so far (before the recording is
         flushed to its file)."""
         self._series.flush()
-        for cols in self._encoder_cols.values():
+        for cols in self._columns.values():
             cols.flush()
 
     def close(self) -> None:
@@ -372,20 +391,20 @@ class ReplayLogger:
         rec = self.rec
         for j, v in zip(paths.JOINT_NAMES, enc, strict=True):
             self._scalar(paths.joint(j, "encoder"), np.degrees(v))  # NaN: not covered
-        cols = self._encoder_cols
         if not np.isfinite(enc).all():  # not covered: empty rows, nothing drawn
-            cols["arm"].add(*self._now, strips=[])
-            if "rings" in cols:
-                cols["rings"].add(*self._now, strips=[])
-                cols["labels"].add(*self._now, positions=[], labels=[])
+            self._row(paths.WORLD_ENCODER_ARM, rr.LineStrips3D, _STRIPS, strips=[])
+            if self._encoder_rings:
+                self._row(paths.CAMERA_ENCODER, rr.LineStrips2D, _STRIPS, strips=[])
+                self._row(paths.CAMERA_ENCODER_LABELS, rr.Points2D, _LABELS, positions=[],
+                          labels=[])
             if paths.CAMERA_ENCODER_OFF in self._shown:
                 rec.log(paths.CAMERA_ENCODER_OFF, rr.Clear(recursive=False))
                 self._shown.discard(paths.CAMERA_ENCODER_OFF)
             return
         elbow, tip = forward_kinematics(enc[0], enc[1], self.manifest.link_lengths_mm)
         arm = np.array([[0, 0, 0], [*elbow, 0], [*tip, 0]], dtype=np.float64)
-        cols["arm"].add(*self._now, strips=[arm])
-        if "rings" in cols:
+        self._row(paths.WORLD_ENCODER_ARM, rr.LineStrips3D, _STRIPS, strips=[arm])
+        if self._encoder_rings:
             self._log_encoder_markers(self.plane.world_to_pixel(self.camera, arm[:, :2]))
 
     def _log_encoder_markers(self, uv: np.ndarray) -> None:
@@ -404,8 +423,9 @@ class ReplayLogger:
                 centres.append(p - [0.0, 30.0])
                 labels.append(f"{m.name} (encoders)")
         rec = self.rec
-        self._encoder_cols["rings"].add(*self._now, strips=rings)
-        self._encoder_cols["labels"].add(*self._now, positions=centres, labels=labels)
+        self._row(paths.CAMERA_ENCODER, rr.LineStrips2D, _STRIPS, strips=rings)
+        self._row(paths.CAMERA_ENCODER_LABELS, rr.Points2D, _LABELS, positions=centres,
+                  labels=labels)
         if arrows:
             rec.log(paths.CAMERA_ENCODER_OFF, rr.Arrows2D(
                 origins=[a[0][0] for a in arrows], vectors=[a[0][1] for a in arrows],
@@ -426,7 +446,6 @@ class ReplayLogger:
         """
         rec = self.rec
         i = self.keys.index(key)
-        col = pipeline_colour(i)
         pts, cols, labels, radii = [], [], [], []
         lost_rings, lost_at, lost_labels = [], [], []
         for m in self.manifest.markers:
@@ -448,22 +467,15 @@ class ReplayLogger:
                     lost_rings.append(ring(last, 10.0))
                     lost_at.append(last)
                     lost_labels.append(f"{m.name} lost: {short_reason(me.reason, 28) or 'not found'}")
-            path = paths.camera(key, f"tracks/{m.name}")
-            if len(hist) >= 2:
-                rec.log(path, rr.LineStrips2D([np.array(hist)]), self._style(
-                    rr.LineStrips2D, colors=[lighter(col, 0.25)], radii=[1.0]))
-            else:
-                rec.log(path, rr.Clear(recursive=False))
+            self._row(paths.camera(key, f"tracks/{m.name}"), rr.LineStrips2D, _STRIPS,
+                      strips=[np.array(hist)] if len(hist) >= 2 else [])
             outline = None if est.joints is None else est.joints.outlines.get(m.name)
             self._log_uncertainty(key, m.name, me, outline)
             self._log_particles(key, m.name, me)
             if self.masks:
                 self._log_mask(key, m, me, frame)
-        if pts:
-            rec.log(paths.camera(key, "markers"), rr.Points2D(np.array(pts)), self._style(
-                rr.Points2D, colors=cols, labels=labels, radii=radii, show_labels=True))
-        else:
-            rec.log(paths.camera(key, "markers"), rr.Clear(recursive=False))
+        self._row(paths.camera(key, "markers"), rr.Points2D, _MARKER_FIELDS, positions=pts,
+                  colors=cols, labels=labels, radii=radii)
         lost_path = paths.camera(key, "lost")
         if lost_rings:
             rec.log(lost_path, rr.LineStrips2D(lost_rings), self._style(
@@ -477,11 +489,8 @@ class ReplayLogger:
             self._shown.discard(lost_path)
         cand = [me.observation.candidates for me in est.markers.values()
                 if me.observation is not None and len(me.observation.candidates)]
-        if cand:
-            rec.log(paths.camera(key, "candidates"), rr.Points2D(np.concatenate(cand)),
-                    self._style(rr.Points2D, colors=[CANDIDATE_COLOUR], radii=[2.5]))
-        else:
-            rec.log(paths.camera(key, "candidates"), rr.Clear(recursive=False))
+        self._row(paths.camera(key, "candidates"), rr.Points2D, {"positions": 2},
+                  positions=np.concatenate(cand) if cand else [])
         self._log_world(key, est)
         self._log_series(key, est, enc)
 
@@ -566,7 +575,6 @@ class ReplayLogger:
     def _log_world(self, key: str, est: FrameEstimate) -> None:
         """The estimated arm: link 1 wherever joint 1 has a value, link 2 where joint 2 has;
         thick in the pipeline's colour when measured, thin and lighter while it coasts."""
-        rec = self.rec
         i = self.keys.index(key)
         order = [m.name for m in self.manifest.markers]
         base = est.markers[order[0]].world if order[0] in est.markers else np.full(2, np.nan)
@@ -577,15 +585,16 @@ class ReplayLogger:
             measured = est.status == "measured"
             col = pipeline_colour(i) if measured else lighter(pipeline_colour(i), 0.45)
             label = key if measured else f"{key} (predicted)"
-            rec.log(paths.world(key, "arm"), rr.LineStrips3D([arm]), self._style(
-                rr.LineStrips3D, colors=[col], radii=[3.0 if measured else 1.5], labels=[label],
-                show_labels=True))
-            rec.log(paths.world(key, "markers"), rr.Points3D(arm), self._style(
-                rr.Points3D, colors=[MARKER_COLOUR[m.role] for m in self.manifest.markers[:n]],
-                radii=[12.5 if measured else 7.0]))
+            self._row(paths.world(key, "arm"), rr.LineStrips3D, _ARM_FIELDS, strips=[arm],
+                      colors=[col], radii=[3.0 if measured else 1.5], labels=[label])
+            self._row(paths.world(key, "markers"), rr.Points3D, _POINTS3D_FIELDS, positions=arm,
+                      colors=[MARKER_COLOUR[m.role] for m in self.manifest.markers[:n]],
+                      radii=[12.5 if measured else 7.0] * n)
         else:
-            rec.log(paths.world(key, "arm"), rr.Clear(recursive=False))
-            rec.log(paths.world(key, "markers"), rr.Clear(recursive=False))
+            self._row(paths.world(key, "arm"), rr.LineStrips3D, _ARM_FIELDS, strips=[],
+                      colors=[], radii=[], labels=[])
+            self._row(paths.world(key, "markers"), rr.Points3D, _POINTS3D_FIELDS, positions=[],
+                      colors=[], radii=[])
 
     def _log_bands(self, key: str, est: FrameEstimate, est_j: np.ndarray) -> None:
         """+-2 sigma of a joint-space tracker's angles, measured or predicted (NaN breaks the band)."""
