@@ -1,6 +1,7 @@
 """Where a logged replay's CPU goes, per thread and stage: decode, pipeline step, logging, undistorted view.
 
     python benchmarks/bench_replay_parts.py [--session DIR] [--repeat 5] [--pipeline default]
+                                            [--undistort-scale S]
 
 The default replay with its default logging (as `bench_replay.py` runs it),
 timed with `time.thread_time()` around each stage on the thread that runs it:
@@ -29,7 +30,7 @@ from scara_view.rerun_log.frames import ReplayLogger
 from scara_view.session import Session
 
 
-def run(session: Session, text: str, tmp: Path) -> dict[str, float]:
+def run(session: Session, text: str, tmp: Path, scale: float | None = None) -> dict[str, float]:
     """CPU ms per frame of each stage of one logged replay."""
     spent = {"decode": 0.0, "step": 0.0, "log_frame": 0.0, "undistort": 0.0}
     frames = Session.frames
@@ -65,7 +66,7 @@ def run(session: Session, text: str, tmp: Path) -> dict[str, float]:
     rec = rr.RecordingStream("scara-view-bench")
     rec.save(tmp / "parts.rrd")
     logger = ReplayLogger(rec, session.manifest, [spec.key], camera=session.camera,
-                          plane=session.plane)
+                          plane=session.plane, undistort_scale=scale)
     logger.log_static()
 
     def timed_log(*a):
@@ -95,6 +96,9 @@ def main():
                     "(default: a simulated 1920x1440 wander session, cached)")
     ap.add_argument("--repeat", type=int, default=5, help="runs; the best of each figure is kept")
     ap.add_argument("--pipeline", default="default")
+    ap.add_argument("--undistort-scale", type=float, default=None,
+                    help="the undistorted view's size relative to the raw frame (default: the "
+                         "replay's, half and at most 640 px wide)")
     a = ap.parse_args()
     session = Session(a.session or simulated_session())
     w, h = session.image_size
@@ -103,13 +107,15 @@ def main():
     best: dict[str, float] = {}
     with tempfile.TemporaryDirectory() as d:
         for _ in range(a.repeat):
-            for k, v in run(session, a.pipeline, Path(d)).items():
+            for k, v in run(session, a.pipeline, Path(d), a.undistort_scale).items():
                 best[k] = min(best.get(k, float("inf")), v)
     print("load average after: {:.1f} {:.1f} {:.1f}".format(*os.getloadavg()))
     where = {"decode": "reader thread", "step": "main thread", "log_frame": "main thread",
              "undistort": "view worker", "rest": "Rerun, OpenCV threads, loop",
              "total": "whole process"}
-    print(f"\n| {a.pipeline}, default logging | thread | CPU ms/frame (best of {a.repeat}) |")
+    logging = ("default logging" if a.undistort_scale is None
+               else f"default logging, --undistort-scale {a.undistort_scale:g}")
+    print(f"\n| {a.pipeline}, {logging} | thread | CPU ms/frame (best of {a.repeat}) |")
     print("|---|---|---|")
     for k, v in best.items():
         print(f"| {k} | {where[k]} | {v:.1f} |")
