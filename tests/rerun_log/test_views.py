@@ -155,3 +155,19 @@ def test_the_compare_layout_names_each_colour_instead_of_a_legend():
         assert "paper-kf blue" in v.name and "paper-pf orange" in v.name, v.name
     cams = [v for v in views if v.name.startswith("camera - ")]
     assert [v.name for v in cams] == ["camera - paper-kf", "camera - paper-pf"]
+
+
+def test_tracks_are_rows_of_positions_under_a_static_style(views):
+    from scara_view.rerun_log.style import lighter
+
+    reader, keys, ests = views
+    k = keys[1]  # contour+kalman
+    path = f"/camera/{k}/tracks/base"
+    assert len(_at(reader, path, 0)["LineStrips2D:strips"]) == 0  # one position: no line yet
+    strip = _at(reader, path, 2)["LineStrips2D:strips"]
+    assert len(strip) == 1
+    np.testing.assert_allclose(strip[0], [e[1].markers["base"].uv for e in ests[:3]], atol=1e-3)
+    static = reader.stream().filter(content=path, is_static=True).to_chunks()
+    row = pa.Table.from_batches([c.to_record_batch() for c in static]).to_pylist()[0]
+    r, g, b = lighter(pipeline_colour(1), 0.25)
+    assert _col(row, ":colors") == [(r << 24) | (g << 16) | (b << 8) | 255]
