@@ -25,6 +25,7 @@ from ..pipeline.estimate import FrameEstimate
 from ..session.frames import Frame
 from ..session.manifest import Manifest
 from . import paths
+from .columns import RowColumns
 from .overlays import edge_pointer, ring, short_reason
 from .series import SeriesColumns
 from .style import (
@@ -53,11 +54,47 @@ def _ellipse(centre, cov, n_sigma=2.0, n=36) -> np.ndarray | None:
     return centre + circle @ vecs.T
 
 
+#: The undistorted view's default width cap (pixels): half the raw size, but no wider. Its
+#: cost (the remap reads the raw frame, the JPEG encode writes the view) is a third of a
+#: 1920x1440 replay's logging at half size; 640 px is what a viewer's panel shows of it.
+UNDISTORTED_MAX_WIDTH = 640
+
+
+def undistorted_view_size(image_size, scale: float | None = None) -> tuple[int, int]:
+    """``(width, height)`` of the logged undistorted frame for raw frames of `image_size`.
+
+    `scale` is its size relative to the raw frame; None (the default) is half
+    the raw size, at most `UNDISTORTED_MAX_WIDTH` pixels wide (1920x1440 ->
+    640x480, 640x480 -> 320x240).
+    """
+    w, h = (int(v) for v in image_size)
+    if scale is None:
+        scale = min(0.5, UNDISTORTED_MAX_WIDTH / w)
+    return max(16, int(round(w * scale))), max(16, int(round(h * scale)))
+
+
+def _frozen(value):
+    """A hashable stand-in for a field value (lists of colours, radii, labels)."""
+    if isinstance(value, np.ndarray):
+        return (value.shape, value.tobytes())
+    if isinstance(value, (list, tuple)):
+        return tuple(_frozen(v) for v in value)
+    return value
+
+
 def _jpeg(image: np.ndarray, quality: int = 85) -> bytes:
     ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, quality])
     if not ok:
         raise ValueError("JPEG encoding failed")
     return buf.tobytes()
+
+
+# The fields of the overlays sent as columns (`columns.RowColumns`).
+_STRIPS = {"strips": None}
+_LABELS = {"positions": 2, "labels": None}
+_MARKER_FIELDS = {"positions": 2, "colors": "rgba", "labels": None, "radii": None}
+_ARM_FIELDS = {"strips": None, "colors": "rgba", "radii": None, "labels": None}
+_POINTS3D_FIELDS = {"positions": 3, "colors": "rgba", "radii": None}
 
 
 class ReplayLogger:
@@ -73,8 +110,9 @@ class ReplayLogger:
         Calibration; needed for the undistorted view and the encoder overlays.
     undistort_every : int
         Log the undistorted frame every N-th frame (0: never).
-    undistort_scale : float
-        Size of the undistorted frame relative to the raw one.
+    undistort_scale : float, optional
+        Size of the undistorted frame relative to the raw one; default half,
+        at most `UNDISTORTED_MAX_WIDTH` pixels wide (`undistorted_view_size`).
     history : int
         Frames of track history drawn as line strips.
     masks : bool
@@ -91,7 +129,7 @@ class ReplayLogger:
 
     def __init__(self, rec: rr.RecordingStream, manifest: Manifest, pipeline_keys: Sequence[str],
                  *, camera: CameraModel | None = None, plane: PlaneHomography | None = None,
-                 image_size=None, undistort_every: int = 1, undistort_scale: float = 0.5,
+                 image_size=None, undistort_every: int = 1, undistort_scale: float | None = None,
                  history: int = 30, log_images: bool = True, encoder_live: bool = True,
                  masks: bool = False):
         self.rec = rec
@@ -110,20 +148,46 @@ class ReplayLogger:
         self.history = {(k, m.name): deque(maxlen=history) for k in self.keys
                         for m in manifest.markers}
         self._series = SeriesColumns(rec)
+        # Overlays that change every frame go out as columns once a second (`RowColumns`).
+        self._columns: dict[str, RowColumns] = {}
+        self._encoder_rings = camera is not None and plane is not None
         self._now = (0, 0.0)  # frame index and time of the frame being logged
         self._pool: ThreadPoolExecutor | None = None
         self._pending: Future | None = None
         self._particles_shown: set[tuple[str, str]] = set()
         self._band_styled: set[str] = set()
         self._ellipse_shown: set[tuple[str, str]] = set()
+        self._styles: dict[tuple, list] = {}
         self._frame_wh = tuple(camera.image_size if camera is not None else (image_size or (1e9, 1e9)))
         self._image_size = tuple(camera.image_size) if camera is not None else (
             tuple(image_size) if image_size is not None else None)
         self._und_size = None
         if camera is not None:
-            w, h = camera.image_size
-            self._und_size = (max(16, int(round(w * undistort_scale))),
-                              max(16, int(round(h * undistort_scale))))
+            self._und_size = undistorted_view_size(camera.image_size, undistort_scale)
+
+    def _row(self, path: str, archetype, fields: dict, **values) -> None:
+        """One row of `path` at the current frame, sent later with its neighbours
+        (`columns.RowColumns`; `fields` as it takes them). Empty values: nothing drawn."""
+        cols = self._columns.get(path)
+        if cols is None:
+            cols = self._columns[path] = RowColumns(self.rec, path, archetype, fields)
+        cols.add(*self._now, **values)
+
+    def _style(self, archetype, **fields) -> list:
+        """The component batches of `fields` of `archetype`, converted once and reused.
+
+        Colours, radii and labels repeat from frame to frame (a few values per
+        entity: the pipeline's colour, a status's shade, the marker names);
+        converting them to Arrow costs more than logging them, so each
+        distinct set is converted once and logged beside the frame's positions.
+        """
+        key = (archetype, tuple(sorted((k, _frozen(v)) for k, v in fields.items())))
+        got = self._styles.get(key)
+        if got is None:
+            if len(self._styles) > 512:  # labels that change (reasons) must not pile up
+                self._styles.clear()
+            got = self._styles[key] = list(archetype.from_fields(**fields).as_component_batches())
+        return got
 
     # -- static ---------------------------------------------------------------
     def log_static(self) -> None:
@@ -141,6 +205,15 @@ class ReplayLogger:
             circle = c + r * np.stack([np.cos(a), np.sin(a)], 1)
             rec.log(paths.CAMERA_CIRCLE, rr.LineStrips2D([circle], colors=[(255, 255, 255, 120)],
                                                          labels=["fisheye circle"]), static=True)
+        # The encoders' overlays: their style once, their positions per frame (`RowColumns`).
+        rec.log(paths.WORLD_ENCODER_ARM, rr.LineStrips3D.from_fields(
+            colors=[ENCODER_COLOUR], radii=[3.0], labels=["encoders"], show_labels=True),
+            static=True)
+        if self._encoder_rings:
+            rec.log(paths.CAMERA_ENCODER, rr.LineStrips2D.from_fields(
+                colors=[ENCODER_COLOUR], radii=[1.2]), static=True)
+            rec.log(paths.CAMERA_ENCODER_LABELS, rr.Points2D.from_fields(
+                radii=[1.5], colors=[ENCODER_COLOUR], show_labels=True), static=True)
         for j in paths.JOINT_NAMES:
             # Wide and half transparent: an estimate on top of it stays visible.
             rec.log(paths.joint(j, "encoder"),
@@ -159,6 +232,16 @@ class ReplayLogger:
                 rec.log(paths.error(j, k), rr.SeriesLines(colors=[shade], names=[f"{j} error {k}"]),
                         static=True)
             rec.log(paths.error("tip_mm", k), rr.SeriesLines(colors=[col], names=[f"tip mm {k}"]),
+                    static=True)
+            # What does not change on the overlays sent as columns.
+            for m in self.manifest.markers:
+                rec.log(paths.camera(k, f"tracks/{m.name}"), rr.LineStrips2D.from_fields(
+                    colors=[lighter(col, 0.25)], radii=[1.0]), static=True)
+            rec.log(paths.camera(k, "markers"), rr.Points2D.from_fields(show_labels=True),
+                    static=True)
+            rec.log(paths.camera(k, "candidates"), rr.Points2D.from_fields(
+                colors=[CANDIDATE_COLOUR], radii=[2.5]), static=True)
+            rec.log(paths.world(k, "arm"), rr.LineStrips3D.from_fields(show_labels=True),
                     static=True)
             for m in self.manifest.markers:
                 # Coloured by pipeline; the marker is its level's offset and its name.
@@ -195,8 +278,9 @@ class ReplayLogger:
                 self._log_undistorted_markers(estimates)
         if self.encoder_live:
             self._log_encoder(enc)
-        in_view = None
-        if self.camera is not None and self.plane is not None and np.isfinite(enc).all():
+        in_view = None  # where the encoders put the markers: only a gap's event needs it
+        if (self.camera is not None and self.plane is not None and np.isfinite(enc).all()
+                and any(est.status != "measured" for est in estimates)):
             in_view = encoder_visibility(enc[None], self.manifest.link_lengths_mm, self.camera,
                                          self.plane)[0]
         for key, est in zip(self.keys, estimates, strict=True):
@@ -238,24 +322,26 @@ class ReplayLogger:
         for key, est in zip(self.keys, estimates, strict=True):
             ms = [me for me in est.markers.values()
                   if me.status != "lost" and np.all(np.isfinite(me.uv))]
-            path = paths.undistorted(key, "markers")
-            if not ms:
-                self.rec.log(path, rr.Clear(recursive=False))
-                continue
-            xy = self.camera.pixel_to_normalized(np.array([me.uv for me in ms]))
-            uv = xy @ P[:2, :2].T + P[:2, 2]
+            uv = np.empty((0, 2))
+            if ms:
+                xy = self.camera.pixel_to_normalized(np.array([me.uv for me in ms]))
+                uv = xy @ P[:2, :2].T + P[:2, 2]
             i = self.keys.index(key)
-            self.rec.log(path, rr.Points2D(uv, colors=[status_colour(i, me.status) for me in ms],
-                                           labels=[me.name for me in ms], radii=[4.0]))
+            self._row(paths.undistorted(key, "markers"), rr.Points2D, _MARKER_FIELDS,
+                      positions=uv, colors=[status_colour(i, me.status) for me in ms],
+                      labels=[me.name for me in ms], radii=[4.0] * len(ms))
 
     def flush_series(self) -> None:
-        """Send the series queued so far (before the recording is flushed to its file)."""
+        """Send the series and the encoders' overlays queued so far (before the recording is
+        flushed to its file)."""
         self._series.flush()
+        for cols in self._columns.values():
+            cols.flush()
 
     def close(self) -> None:
         """Send the queued series, wait for the last undistorted frame; call before the
         recording is flushed or closed."""
-        self._series.flush()
+        self.flush_series()
         try:
             if self._pending is not None:
                 self._pending.result()
@@ -305,18 +391,20 @@ class ReplayLogger:
         rec = self.rec
         for j, v in zip(paths.JOINT_NAMES, enc, strict=True):
             self._scalar(paths.joint(j, "encoder"), np.degrees(v))  # NaN: not covered
-        if not np.isfinite(enc).all():
-            rec.log(paths.WORLD_ENCODER_ARM, rr.Clear(recursive=False))
-            if self.camera is not None:
-                for path in (paths.CAMERA_ENCODER, paths.CAMERA_ENCODER_LABELS,
-                             paths.CAMERA_ENCODER_OFF):
-                    rec.log(path, rr.Clear(recursive=False))
+        if not np.isfinite(enc).all():  # not covered: empty rows, nothing drawn
+            self._row(paths.WORLD_ENCODER_ARM, rr.LineStrips3D, _STRIPS, strips=[])
+            if self._encoder_rings:
+                self._row(paths.CAMERA_ENCODER, rr.LineStrips2D, _STRIPS, strips=[])
+                self._row(paths.CAMERA_ENCODER_LABELS, rr.Points2D, _LABELS, positions=[],
+                          labels=[])
+            if paths.CAMERA_ENCODER_OFF in self._shown:
+                rec.log(paths.CAMERA_ENCODER_OFF, rr.Clear(recursive=False))
+                self._shown.discard(paths.CAMERA_ENCODER_OFF)
             return
         elbow, tip = forward_kinematics(enc[0], enc[1], self.manifest.link_lengths_mm)
         arm = np.array([[0, 0, 0], [*elbow, 0], [*tip, 0]], dtype=np.float64)
-        rec.log(paths.WORLD_ENCODER_ARM, rr.LineStrips3D([arm], colors=[ENCODER_COLOUR], radii=[3.0],
-                                                         labels=["encoders"], show_labels=True))
-        if self.camera is not None and self.plane is not None:
+        self._row(paths.WORLD_ENCODER_ARM, rr.LineStrips3D, _STRIPS, strips=[arm])
+        if self._encoder_rings:
             self._log_encoder_markers(self.plane.world_to_pixel(self.camera, arm[:, :2]))
 
     def _log_encoder_markers(self, uv: np.ndarray) -> None:
@@ -335,15 +423,9 @@ class ReplayLogger:
                 centres.append(p - [0.0, 30.0])
                 labels.append(f"{m.name} (encoders)")
         rec = self.rec
-        if rings:
-            rec.log(paths.CAMERA_ENCODER, rr.LineStrips2D(rings, colors=[ENCODER_COLOUR],
-                                                          radii=[1.2]))
-            rec.log(paths.CAMERA_ENCODER_LABELS, rr.Points2D(
-                np.array(centres), radii=[1.5], colors=[ENCODER_COLOUR], labels=labels,
-                show_labels=True))
-        else:
-            rec.log(paths.CAMERA_ENCODER, rr.Clear(recursive=False))
-            rec.log(paths.CAMERA_ENCODER_LABELS, rr.Clear(recursive=False))
+        self._row(paths.CAMERA_ENCODER, rr.LineStrips2D, _STRIPS, strips=rings)
+        self._row(paths.CAMERA_ENCODER_LABELS, rr.Points2D, _LABELS, positions=centres,
+                  labels=labels)
         if arrows:
             rec.log(paths.CAMERA_ENCODER_OFF, rr.Arrows2D(
                 origins=[a[0][0] for a in arrows], vectors=[a[0][1] for a in arrows],
@@ -364,7 +446,6 @@ class ReplayLogger:
         """
         rec = self.rec
         i = self.keys.index(key)
-        col = pipeline_colour(i)
         pts, cols, labels, radii = [], [], [], []
         lost_rings, lost_at, lost_labels = [], [], []
         for m in self.manifest.markers:
@@ -386,41 +467,30 @@ class ReplayLogger:
                     lost_rings.append(ring(last, 10.0))
                     lost_at.append(last)
                     lost_labels.append(f"{m.name} lost: {short_reason(me.reason, 28) or 'not found'}")
-            path = paths.camera(key, f"tracks/{m.name}")
-            if len(hist) >= 2:
-                rec.log(path, rr.LineStrips2D([np.array(hist)], colors=[lighter(col, 0.25)],
-                                              radii=[1.0]))
-            else:
-                rec.log(path, rr.Clear(recursive=False))
+            self._row(paths.camera(key, f"tracks/{m.name}"), rr.LineStrips2D, _STRIPS,
+                      strips=[np.array(hist)] if len(hist) >= 2 else [])
             outline = None if est.joints is None else est.joints.outlines.get(m.name)
             self._log_uncertainty(key, m.name, me, outline)
             self._log_particles(key, m.name, me)
             if self.masks:
                 self._log_mask(key, m, me, frame)
-        if pts:
-            rec.log(paths.camera(key, "markers"),
-                    rr.Points2D(np.array(pts), colors=cols, labels=labels, radii=radii,
-                                show_labels=True))
-        else:
-            rec.log(paths.camera(key, "markers"), rr.Clear(recursive=False))
+        self._row(paths.camera(key, "markers"), rr.Points2D, _MARKER_FIELDS, positions=pts,
+                  colors=cols, labels=labels, radii=radii)
         lost_path = paths.camera(key, "lost")
         if lost_rings:
-            rec.log(lost_path, rr.LineStrips2D(lost_rings, colors=[status_colour(i, "lost")],
-                                               radii=[1.0]))
-            rec.log(f"{lost_path}/why", rr.Points2D(np.array(lost_at), radii=[1.0],
-                                                    colors=[status_colour(i, "lost")],
-                                                    labels=lost_labels, show_labels=True))
+            rec.log(lost_path, rr.LineStrips2D(lost_rings), self._style(
+                rr.LineStrips2D, colors=[status_colour(i, "lost")], radii=[1.0]))
+            rec.log(f"{lost_path}/why", rr.Points2D(np.array(lost_at)), self._style(
+                rr.Points2D, radii=[1.0], colors=[status_colour(i, "lost")], labels=lost_labels,
+                show_labels=True))
             self._shown.add(lost_path)
         elif lost_path in self._shown:
             rec.log(lost_path, rr.Clear(recursive=True))
             self._shown.discard(lost_path)
         cand = [me.observation.candidates for me in est.markers.values()
                 if me.observation is not None and len(me.observation.candidates)]
-        if cand:
-            rec.log(paths.camera(key, "candidates"),
-                    rr.Points2D(np.concatenate(cand), colors=[CANDIDATE_COLOUR], radii=[2.5]))
-        else:
-            rec.log(paths.camera(key, "candidates"), rr.Clear(recursive=False))
+        self._row(paths.camera(key, "candidates"), rr.Points2D, {"positions": 2},
+                  positions=np.concatenate(cand) if cand else [])
         self._log_world(key, est)
         self._log_series(key, est, enc)
 
@@ -468,8 +538,9 @@ class ReplayLogger:
         if outline is not None and len(outline) >= 2 and np.ptp(outline, axis=0).max() <= max(
                 self._frame_wh):
             col = lighter(pipeline_colour(self.keys.index(key)), 0.45)
-            self.rec.log(path, rr.LineStrips2D([np.asarray(outline)], colors=[col],
-                                               labels=[f"{name} prior 2-sigma"], show_labels=False))
+            self.rec.log(path, rr.LineStrips2D([np.asarray(outline)]), self._style(
+                rr.LineStrips2D, colors=[col], labels=[f"{name} prior 2-sigma"],
+                show_labels=False))
             self._ellipse_shown.add((key, name))
             return
         if me.status == "predicted" and me.track is not None:
@@ -478,8 +549,8 @@ class ReplayLogger:
                 ell = None  # wider than the frame: it would say nothing, only clutter
             if ell is not None:
                 col = lighter(pipeline_colour(self.keys.index(key)), 0.45)
-                self.rec.log(path, rr.LineStrips2D([ell], colors=[col],
-                                                   labels=[f"{name} 2-sigma"], show_labels=False))
+                self.rec.log(path, rr.LineStrips2D([ell]), self._style(
+                    rr.LineStrips2D, colors=[col], labels=[f"{name} 2-sigma"], show_labels=False))
                 self._ellipse_shown.add((key, name))
                 return
         if shown:
@@ -504,7 +575,6 @@ class ReplayLogger:
     def _log_world(self, key: str, est: FrameEstimate) -> None:
         """The estimated arm: link 1 wherever joint 1 has a value, link 2 where joint 2 has;
         thick in the pipeline's colour when measured, thin and lighter while it coasts."""
-        rec = self.rec
         i = self.keys.index(key)
         order = [m.name for m in self.manifest.markers]
         base = est.markers[order[0]].world if order[0] in est.markers else np.full(2, np.nan)
@@ -515,15 +585,16 @@ class ReplayLogger:
             measured = est.status == "measured"
             col = pipeline_colour(i) if measured else lighter(pipeline_colour(i), 0.45)
             label = key if measured else f"{key} (predicted)"
-            rec.log(paths.world(key, "arm"), rr.LineStrips3D([arm], colors=[col],
-                                                             radii=[3.0 if measured else 1.5],
-                                                             labels=[label], show_labels=True))
-            rec.log(paths.world(key, "markers"),
-                    rr.Points3D(arm, colors=[MARKER_COLOUR[m.role] for m in self.manifest.markers[:n]],
-                                radii=[12.5 if measured else 7.0]))
+            self._row(paths.world(key, "arm"), rr.LineStrips3D, _ARM_FIELDS, strips=[arm],
+                      colors=[col], radii=[3.0 if measured else 1.5], labels=[label])
+            self._row(paths.world(key, "markers"), rr.Points3D, _POINTS3D_FIELDS, positions=arm,
+                      colors=[MARKER_COLOUR[m.role] for m in self.manifest.markers[:n]],
+                      radii=[12.5 if measured else 7.0] * n)
         else:
-            rec.log(paths.world(key, "arm"), rr.Clear(recursive=False))
-            rec.log(paths.world(key, "markers"), rr.Clear(recursive=False))
+            self._row(paths.world(key, "arm"), rr.LineStrips3D, _ARM_FIELDS, strips=[],
+                      colors=[], radii=[], labels=[])
+            self._row(paths.world(key, "markers"), rr.Points3D, _POINTS3D_FIELDS, positions=[],
+                      colors=[], radii=[])
 
     def _log_bands(self, key: str, est: FrameEstimate, est_j: np.ndarray) -> None:
         """+-2 sigma of a joint-space tracker's angles, measured or predicted (NaN breaks the band)."""
@@ -605,7 +676,7 @@ class ReplayLogger:
             self._log_encoder(enc[i])
             for key, a in zip(self.keys, arrays, strict=True):
                 self._log_errors(key, a["joints"][i], a["joint_status"][i], a["tip"][i], enc[i])
-        self._series.flush()
+        self.flush_series()
 
     def _scalar(self, path: str, value: float) -> None:
         """One value of a series at the current frame (sent in columns, `SeriesColumns`)."""
