@@ -24,6 +24,8 @@ from pathlib import Path
 import click
 import rerun as rr
 
+from .blueprint_stream import BlueprintSource
+
 APP_ID = "scara-view"
 
 
@@ -177,7 +179,7 @@ class Recording:
         self.written: list[Path] = []
         self.frames = 0
         self._viewer_sinks = list(viewer_sinks)
-        self._blueprint = blueprint
+        self._blueprint = BlueprintSource(APP_ID, blueprint)  # one stream for every part
         self._name = recording_name
         self._part = 0
         self._current: Path | None = None
@@ -196,7 +198,7 @@ class Recording:
             self._current = part_path(self.path, self._part) if self.split else self.path
             self._current.parent.mkdir(parents=True, exist_ok=True)
             sinks.insert(0, rr.FileSink(str(partial_path(self._current))))
-        rr.set_sinks(*sinks, default_blueprint=self._blueprint, recording=self.stream)
+        self._blueprint.set_sinks(sinks, self.stream)
         self.stream.send_recording_name(self._name)
 
     def _finish(self, path: Path | None) -> None:
