@@ -55,8 +55,8 @@ def test_a_replay_of_large_frames_looks_at_one_frame_in_every(markers):
 
     from scara_view.tune.sanity import FIRST_FRAMES, sample_every
 
-    assert sample_every((640, 480)) == 1
-    assert sample_every((1920, 1440)) == 9
+    assert sample_every((640, 480)) == sample_every((960, 720)) == sample_every((1280, 960)) == 1
+    assert sample_every((1920, 1440)) == 2
     sized = [replace(m, diameter_px=(20.0, 60.0)) for m in markers]
     chk = ColourSanity(sized, "S", every=4)
     lamp = Sphere((560.0, 60.0), 15.0, RED_BGR)

@@ -32,14 +32,14 @@ WORK_WIDTH = 320
 MAX_SHARE = 0.03
 MIN_MOVES = 2      # frames whose masks changed, before still blobs are looked for
 MAX_BLOBS = 2      # still blobs reported per colour
-WORK_PIXELS = 640 * 480  # frame pixels reduced per replayed frame, on average
+WORK_PIXELS = 1280 * 960  # frame pixels reduced per replayed frame, on average
 FIRST_FRAMES = 3   # frames always looked at, before sampling starts
 
 
 def sample_every(image_size) -> int:
     """Look at one frame in this many for frames of `image_size` ``(w, h)`` (`WORK_PIXELS`)."""
     w, h = image_size
-    return max(1, int(round(w * h / WORK_PIXELS)))
+    return max(1, int(w * h // WORK_PIXELS))
 
 
 class ColourSanity:
