@@ -36,8 +36,10 @@ def cycled_session(source: Path, n_frames: int, dest: Path) -> Path:
         shutil.rmtree(dest)
     (dest / "frames").mkdir(parents=True)
     shutil.copy(source / "session.toml", dest / "session.toml")
+    # The calibration without its photos: plane.yaml stays, so that angles are computed
+    # (and the encoders compared) as in a real replay.
     shutil.copytree(source / "calibration", dest / "calibration",
-                    ignore=shutil.ignore_patterns("intrinsics", "plane.*"))
+                    ignore=shutil.ignore_patterns("intrinsics", "plane.png", "plane.jp*g"))
     files = sorted((source / "frames").iterdir())
     lines = ["file,t"]
     for i in range(n_frames):
