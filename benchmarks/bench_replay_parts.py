@@ -27,6 +27,7 @@ from common import simulated_session
 from scara_view.pipeline.replay import build_pipelines, replay
 from scara_view.pipeline.spec import parse_pipeline
 from scara_view.rerun_log.frames import ReplayLogger
+from scara_view.rerun_log.undistorted import UndistortedView
 from scara_view.session import Session
 
 
@@ -45,7 +46,7 @@ def run(session: Session, text: str, tmp: Path, scale: float | None = None) -> d
                 return
             yield f
 
-    undistort = ReplayLogger._log_undistorted
+    undistort = UndistortedView._log
 
     def timed_undistort(self, *a):  # runs on the view's worker thread
         c = time.thread_time()
@@ -74,7 +75,7 @@ def run(session: Session, text: str, tmp: Path, scale: float | None = None) -> d
         logger.log_frame(*a)
         spent["log_frame"] += time.thread_time() - c
 
-    Session.frames, ReplayLogger._log_undistorted = timed_frames, timed_undistort
+    Session.frames, UndistortedView._log = timed_frames, timed_undistort
     try:
         c0 = time.process_time()
         replay(session, [pipe], consumers=[timed_log])
@@ -82,7 +83,7 @@ def run(session: Session, text: str, tmp: Path, scale: float | None = None) -> d
         rec.flush()
         total = time.process_time() - c0
     finally:
-        Session.frames, ReplayLogger._log_undistorted = frames, undistort
+        Session.frames, UndistortedView._log = frames, undistort
         rec.disconnect()
     out = {k: 1000 * v / len(session) for k, v in spent.items()}
     out["rest"] = 1000 * total / len(session) - sum(out.values())

@@ -13,8 +13,8 @@ from ..jobs.replay_job import check_setup
 from ..jobs.summary import WARN, summary_lines
 from ..pipeline.spec import PRESETS
 from ..rerun_log.blueprints import blueprint_for
-from ..rerun_log.frames import undistorted_view_size
 from ..rerun_log.sinks import default_rrd, open_recording_files, output_options
+from ..rerun_log.undistorted import undistorted_view_size
 from ..session.session import Session
 from .main import allow_outside_option, friendly_errors
 

@@ -46,7 +46,7 @@ class LogOptions:
         Log the undistorted frame every N-th frame (0: never).
     undistort_scale : float, optional
         Its size relative to the raw frame; None: half, at most 640 px wide
-        (`rerun_log.frames.undistorted_view_size`).
+        (`rerun_log.undistorted.undistorted_view_size`).
     split_every : int
         Start a new part of the recording every N frames (0: one recording);
         needs a split `rerun_log.sinks.Recording`.

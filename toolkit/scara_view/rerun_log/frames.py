@@ -3,14 +3,15 @@
 `ReplayLogger` owns the entity paths of `paths` and turns the frames and
 `FrameEstimate` s of a replay into Rerun data on the ``frame`` and ``time``
 timelines. It keeps only what a view needs beyond the current frame: the
-recent track history of each marker.
+recent track history of each marker. The undistorted view is
+`undistorted.UndistortedView` (a worker thread); overlays that change every
+frame go out as columns once a second (`columns.RowColumns`).
 """
 
 from __future__ import annotations
 
 from collections import deque
 from collections.abc import Sequence
-from concurrent.futures import Future, ThreadPoolExecutor
 
 import cv2
 import numpy as np
@@ -38,6 +39,12 @@ from .style import (
     weight_colours,
     with_alpha,
 )
+from .undistorted import (  # noqa: F401  (undistorted_view_size: kept importable from here)
+    UNDISTORTED_MAX_WIDTH,
+    UndistortedView,
+    encode_jpeg,
+    undistorted_view_size,
+)
 
 # Kept for code that imported them from here.
 _lighter = lighter
@@ -54,25 +61,6 @@ def _ellipse(centre, cov, n_sigma=2.0, n=36) -> np.ndarray | None:
     return centre + circle @ vecs.T
 
 
-#: The undistorted view's default width cap (pixels): half the raw size, but no wider. Its
-#: cost (the remap reads the raw frame, the JPEG encode writes the view) is a third of a
-#: 1920x1440 replay's logging at half size; 640 px is what a viewer's panel shows of it.
-UNDISTORTED_MAX_WIDTH = 640
-
-
-def undistorted_view_size(image_size, scale: float | None = None) -> tuple[int, int]:
-    """``(width, height)`` of the logged undistorted frame for raw frames of `image_size`.
-
-    `scale` is its size relative to the raw frame; None (the default) is half
-    the raw size, at most `UNDISTORTED_MAX_WIDTH` pixels wide (1920x1440 ->
-    640x480, 640x480 -> 320x240).
-    """
-    w, h = (int(v) for v in image_size)
-    if scale is None:
-        scale = min(0.5, UNDISTORTED_MAX_WIDTH / w)
-    return max(16, int(round(w * scale))), max(16, int(round(h * scale)))
-
-
 def _frozen(value):
     """A hashable stand-in for a field value (lists of colours, radii, labels)."""
     if isinstance(value, np.ndarray):
@@ -80,13 +68,6 @@ def _frozen(value):
     if isinstance(value, (list, tuple)):
         return tuple(_frozen(v) for v in value)
     return value
-
-
-def _jpeg(image: np.ndarray, quality: int = 85) -> bytes:
-    ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, quality])
-    if not ok:
-        raise ValueError("JPEG encoding failed")
-    return buf.tobytes()
 
 
 # The fields of the overlays sent as columns (`columns.RowColumns`).
@@ -152,8 +133,6 @@ class ReplayLogger:
         self._columns: dict[str, RowColumns] = {}
         self._encoder_rings = camera is not None and plane is not None
         self._now = (0, 0.0)  # frame index and time of the frame being logged
-        self._pool: ThreadPoolExecutor | None = None
-        self._pending: Future | None = None
         self._particles_shown: set[tuple[str, str]] = set()
         self._band_styled: set[str] = set()
         self._ellipse_shown: set[tuple[str, str]] = set()
@@ -161,9 +140,8 @@ class ReplayLogger:
         self._frame_wh = tuple(camera.image_size if camera is not None else (image_size or (1e9, 1e9)))
         self._image_size = tuple(camera.image_size) if camera is not None else (
             tuple(image_size) if image_size is not None else None)
-        self._und_size = None
-        if camera is not None:
-            self._und_size = undistorted_view_size(camera.image_size, undistort_scale)
+        self._undistorted = None if camera is None else UndistortedView(
+            rec, camera, undistorted_view_size(camera.image_size, undistort_scale))
 
     def _row(self, path: str, archetype, fields: dict, **values) -> None:
         """One row of `path` at the current frame, sent later with its neighbours
@@ -271,10 +249,10 @@ class ReplayLogger:
             if self.undistort_every:
                 rec.log(paths.UNDISTORTED_IMAGE, rr.Clear(recursive=False))
         if frame.ok and self.log_images:
-            data = frame.encoded if frame.encoded is not None else _jpeg(frame.image)
+            data = frame.encoded if frame.encoded is not None else encode_jpeg(frame.image)
             rec.log(paths.CAMERA_IMAGE, rr.EncodedImage(contents=data, media_type="image/jpeg"))
             if self.undistort_every and frame.index % self.undistort_every == 0:
-                self._undistort_async(frame)
+                self._undistorted.submit(frame.index, frame.t, frame.image)
                 self._log_undistorted_markers(estimates)
         if self.encoder_live:
             self._log_encoder(enc)
@@ -293,39 +271,12 @@ class ReplayLogger:
         if not frame.ok:
             rec.log(paths.EVENTS, rr.TextLog(f"frame skipped: {frame.error}", level="ERROR"))
 
-    # -- the undistorted frame, on a worker thread ----------------------------
-    def _undistort_async(self, frame: Frame) -> None:
-        """Undistort and encode on a worker thread (OpenCV releases the GIL), one frame in flight.
-
-        Rerun's time is per thread, so the worker sets the frame's time itself.
-        """
-        if self._pending is not None:
-            self._pending.result()  # at most one frame waits: memory stays bounded
-        if self._pool is None:
-            self._pool = ThreadPoolExecutor(1, thread_name_prefix="scara-view-undistort")
-        self._pending = self._pool.submit(self._log_undistorted, frame.index, frame.t, frame.image)
-
-    def _log_undistorted(self, index: int, t: float, image: np.ndarray) -> None:
-        self.rec.set_time("frame", sequence=index)
-        self.rec.set_time("time", duration=float(t))
-        try:
-            und = self.camera.undistort_image(image, self._und_size)
-            self.rec.log(paths.UNDISTORTED_IMAGE,
-                         rr.EncodedImage(contents=_jpeg(und, 80), media_type="image/jpeg"))
-        except Exception as e:  # a view must not end the replay: say so in the recording
-            self.rec.log(paths.EVENTS, rr.TextLog(
-                f"frame {index}: undistorted view failed: {type(e).__name__}: {e}", level="ERROR"))
-
     def _log_undistorted_markers(self, estimates: Sequence[FrameEstimate]) -> None:
-        """Each pipeline's markers on the undistorted view: normalized -> its camera matrix P."""
-        P = self.camera.undistort_maps(self._und_size)[2]
+        """Each pipeline's markers on the undistorted view (`UndistortedView.to_view`)."""
         for key, est in zip(self.keys, estimates, strict=True):
             ms = [me for me in est.markers.values()
                   if me.status != "lost" and np.all(np.isfinite(me.uv))]
-            uv = np.empty((0, 2))
-            if ms:
-                xy = self.camera.pixel_to_normalized(np.array([me.uv for me in ms]))
-                uv = xy @ P[:2, :2].T + P[:2, 2]
+            uv = self._undistorted.to_view([me.uv for me in ms]) if ms else np.empty((0, 2))
             i = self.keys.index(key)
             self._row(paths.undistorted(key, "markers"), rr.Points2D, _MARKER_FIELDS,
                       positions=uv, colors=[status_colour(i, me.status) for me in ms],
@@ -342,14 +293,8 @@ class ReplayLogger:
         """Send the queued series, wait for the last undistorted frame; call before the
         recording is flushed or closed."""
         self.flush_series()
-        try:
-            if self._pending is not None:
-                self._pending.result()
-        finally:
-            self._pending = None
-            if self._pool is not None:
-                self._pool.shutdown()
-                self._pool = None
+        if self._undistorted is not None:
+            self._undistorted.close()
 
     def __enter__(self):
         return self
