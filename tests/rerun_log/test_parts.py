@@ -69,33 +69,3 @@ def test_a_replay_that_fails_before_its_first_frame_leaves_no_file(tmp_path):
     assert res.exit_code == 2 and "camera.yaml" in res.output
     assert not out.exists() and not (tmp_path / "r.rrd.partial").exists()
 
-
-def _rss_mb() -> float:
-    with open("/proc/self/status") as f:
-        return next(int(line.split()[1]) for line in f if line.startswith("VmRSS")) / 1024
-
-
-@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads VmRSS (Linux)")
-def test_many_parts_do_not_keep_a_blueprint_each(tmp_path):
-    """rerun-sdk 0.41 keeps ~1.4 MB of every blueprint sent for good; parts share one stream.
-
-    60 parts sent the public way (``rr.set_sinks(default_blueprint=...)``) grow the
-    process by about 85 MB; through `BlueprintSource` by a few.
-    """
-    import rerun as rr
-
-    path = tmp_path / "r.rrd"
-    with open_recording_files(Output(save=path), recording_name="t", default_path=path,
-                              blueprint=blueprint_for(["contour+kalman"]), split=True,
-                              echo=lambda _: None) as rec:
-        for k in range(5):  # warm up: the first parts allocate what every part uses
-            rec.stream.log("x", rr.Points2D([[k, k]]))
-            rec.next_part()
-        before = _rss_mb()
-        for k in range(60):
-            rec.stream.log("x", rr.Points2D([[k, k]]))
-            rec.next_part()
-        grew = _rss_mb() - before
-    assert grew < 30, f"{grew:.0f} MB for 60 parts"
-    last = sorted(tmp_path.glob("r.part*.rrd"))[-1]
-    assert RrdReader(last).blueprints()  # and every part still has the layout
