@@ -139,6 +139,22 @@ def _merge_hue(boxes: np.ndarray) -> list[np.ndarray]:
     return merged
 
 
+def _channel_z(x, ch: int, mu, sg, flat_high, flat_low) -> np.ndarray:
+    """Standardized distance of channel `ch` values `x` from one box's centre.
+
+    Hue (channel 0) is circular; a channel flat above (below) the centre counts
+    no distance there.
+    """
+    d = x - np.float32(mu[ch])
+    if ch == 0:
+        d = (d + HUE_PERIOD / 2) % HUE_PERIOD - HUE_PERIOD / 2
+    if flat_high[ch]:
+        d = np.minimum(d, 0)
+    if flat_low[ch]:
+        d = np.maximum(d, 0)
+    return d / np.float32(sg[ch])
+
+
 @dataclass(frozen=True)
 class ColourModel:
     """Per-box Gaussian colour model built from HSV boxes (see the module docstring).
@@ -192,14 +208,7 @@ class ColourModel:
                                   strict=True):
             expo = np.zeros(x.shape[:-1], np.float32)
             for ch in range(3):
-                d = x[..., ch] - np.float32(mu[ch])
-                if ch == 0:  # circular hue distance
-                    d = (d + HUE_PERIOD / 2) % HUE_PERIOD - HUE_PERIOD / 2
-                if fh[ch]:
-                    d = np.minimum(d, 0)
-                if fl[ch]:
-                    d = np.maximum(d, 0)
-                z = d / np.float32(sg[ch])
+                z = _channel_z(x[..., ch], ch, mu, sg, fh, fl)
                 expo += z * z
             w = np.exp(-0.5 * expo)
             best = w if best is None else np.maximum(best, w)
@@ -227,14 +236,7 @@ class ColourModel:
                                       strict=True):
                 per_channel = []
                 for ch in range(3):
-                    d = values - np.float32(mu[ch])
-                    if ch == 0:
-                        d = (d + HUE_PERIOD / 2) % HUE_PERIOD - HUE_PERIOD / 2
-                    if fh[ch]:
-                        d = np.minimum(d, 0)
-                    if fl[ch]:
-                        d = np.maximum(d, 0)
-                    z = d / np.float32(sg[ch])
+                    z = _channel_z(values, ch, mu, sg, fh, fl)
                     per_channel.append(np.exp(-0.5 * z * z).astype(np.float32))
                 cached.append(tuple(per_channel))
             object.__setattr__(self, "_lut", cached)  # a frozen dataclass: cache by hand
