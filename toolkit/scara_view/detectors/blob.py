@@ -15,12 +15,29 @@
    limb-fit centre), which also gives the miss reasons. Blobs whose window
    cuts the blob (something larger than a marker) are dropped.
 
-The scale space is the expensive step (20-35 ms per window at 1920x1440), and
-it is only needed to *acquire* a marker. Once a tracker has locked on, its
-hint window is small (at most `TRACK_MAX_FRACTION` of the frame; the pipeline's
-windows after lock are under 8 %): that window is measured directly
-with step 3, as the contour detector does, and the blob search runs only on
-large windows (the whole frame at acquisition, a coasting tracker's wide one).
+The scale space is the expensive step, and it is only needed to *acquire* a
+marker. Once a tracker has locked on, its hint window is small (at most
+`TRACK_MAX_FRACTION` of the frame; the pipeline's windows after lock are under
+8 %): that window is measured directly with step 3, as the contour detector
+does, and the blob search runs only on large windows (the whole frame at
+acquisition, a coasting tracker's wide one).
+
+The scale space only has to *find* a marker, since step 3 measures it at full
+resolution, so it runs as coarse as the smallest marker allows: by default
+the reduction brings the smallest accepted marker to a radius of
+`ACQUIRE_RADIUS_PX` (1.5 px; 1/8 at 1920x1440 for 25 px markers), never
+finer than 1/4 at 1920x1440. Its cost grows as the cube of the scale (pixels
+times kernel length): at 1920x1440 the whole-frame search of the simulator's
+two green markers took 15-30 ms at 1/4 and takes 2-4 ms at 1/8, with the
+same measurements. The sigmas are spaced logarithmically (a scale space's
+usual spacing: the same relative step at every size, and fewer large,
+costly kernels than a linear spacing).
+
+One frame's searches are kept for the frame (`FrameState`): the pipeline
+asks again for the markers its windows missed, over the whole frame, and a
+second time when the first retry placed another marker; the reduced frame,
+the blobs and their full-resolution measurements of that frame are reused,
+not computed again.
 """
 
 from __future__ import annotations
@@ -51,6 +68,43 @@ _REASON_RANK = {NO_COLOUR: 0, REJECTED_SIZE: 1, REJECTED_SHAPE: 2}
 
 #: Windows up to this share of the frame's area (a locked marker's) skip the scale space.
 TRACK_MAX_FRACTION = 0.15
+#: Default reduction: the smallest accepted marker's radius in the reduced image, pixels.
+ACQUIRE_RADIUS_PX = 1.5
+#: The finest default reduction, at 1920x1440 (scaled with the image).
+FINEST_SCALE = 0.25
+
+
+def default_scale(image_size: tuple[int, int], min_diameter_px: float) -> float:
+    """The blob search's default reduction, ``1 / n``, for an image and its smallest marker.
+
+    As coarse as brings a marker of `min_diameter_px` to a radius of
+    `ACQUIRE_RADIUS_PX`, never finer than `FINEST_SCALE` at 1920x1440 (about
+    the same reduced size at every resolution), never an enlargement; ``n``
+    is whole (rounded down) so that the reduction averages whole pixel cells.
+    """
+    n = max(image_scale(image_size) / FINEST_SCALE, float(min_diameter_px) / (2 * ACQUIRE_RADIUS_PX))
+    return 1.0 / max(1, int(np.floor(n + 1e-9)))
+
+
+class FrameState:
+    """One frame's work, shared by the detect calls made on that frame.
+
+    Holds the frame's HSV windows (`FrameCache`), its reduced windows, the
+    search result of each (window, colour) and the full-resolution
+    measurement of each refinement window. `is_for` tells whether a frame is
+    this one (the same image array and index).
+    """
+
+    def __init__(self, frame):
+        self.image = frame.image
+        self.index = frame.index
+        self.cache = FrameCache(frame.image)
+        self.reduced: dict[tuple, tuple] = {}
+        self.results: dict[tuple, tuple] = {}
+        self.measured: dict[tuple, tuple] = {}
+
+    def is_for(self, frame) -> bool:
+        return frame.image is self.image and frame.index == self.index
 
 
 def find_blobs(likelihood: np.ndarray, radius_px: tuple[float, float], method: str = "log",
@@ -67,7 +121,7 @@ def find_blobs(likelihood: np.ndarray, radius_px: tuple[float, float], method: s
     threshold : float, optional
         Detector response threshold; default `DEFAULT_THRESHOLD` of the method.
     num_sigma : int
-        Scales tried by LoG and DoH.
+        Scales tried by LoG and DoH, spaced logarithmically.
     """
     if method not in METHODS:
         raise ValueError(f"unknown blob method {method!r}; valid: {', '.join(METHODS)}")
@@ -77,13 +131,13 @@ def find_blobs(likelihood: np.ndarray, radius_px: tuple[float, float], method: s
     smax = max(smin * 1.01, radius_px[1] / k)
     if method == "log":
         b = blob_log(likelihood, min_sigma=smin, max_sigma=smax, num_sigma=num_sigma,
-                     threshold=th, exclude_border=False)
+                     threshold=th, exclude_border=False, log_scale=True)
     elif method == "dog":
         b = blob_dog(likelihood, min_sigma=smin, max_sigma=smax, sigma_ratio=1.6,
                      threshold=th, exclude_border=False)
     else:
         b = blob_doh(likelihood.astype(np.float64), min_sigma=smin, max_sigma=smax,
-                     num_sigma=num_sigma, threshold=th)
+                     num_sigma=num_sigma, threshold=th, log_scale=True)
     b = np.asarray(b, dtype=np.float64).reshape(-1, 3)
     return np.column_stack([b[:, 1], b[:, 0], b[:, 2] * k])
 
@@ -98,12 +152,14 @@ class BlobDetector(Detector):
     method : {'log', 'dog', 'doh'}
         scikit-image blob detector (default ``log``).
     scale : float, optional
-        Reduction of the search window before blob detection; default 1/4 at
-        1920x1440 (the same reduced size for other resolutions), at most 1.
+        Reduction of the search window before blob detection, at most 1;
+        default `default_scale`: the smallest accepted marker at a radius of
+        1.5 px (1/8 at 1920x1440 for 25 px markers), never finer than 1/4
+        at 1920x1440.
     threshold : float, optional
         Blob response threshold; default per method (`DEFAULT_THRESHOLD`).
     num_sigma : int
-        Scales tried by LoG and DoH.
+        Scales tried by LoG and DoH, spaced logarithmically.
     diameter_px : (float, float), optional
         Accepted apparent marker diameters in pixels, as the contour
         detector's (or the flat options ``min_diameter_px``, ``max_diameter_px``).
@@ -131,31 +187,45 @@ class BlobDetector(Detector):
         if method not in METHODS:
             raise ValueError(f"unknown blob method {method!r}; valid: {', '.join(METHODS)}")
         self.method = method
-        self.scale = (min(1.0, 0.25 / image_scale(self.image_size)) if scale is None
-                      else float(scale))
-        if not 0 < self.scale <= 1:
-            raise ValueError(f"scale must be in (0, 1], got {scale}")
         self.threshold = threshold
         self.num_sigma = int(num_sigma)
         self.diameters = detector_diameters(self.markers, self.image_size, diameter_px,
                                             min_diameter_px, max_diameter_px)
         self.diameter_px = union(self.diameters.values())
+        self.scale = (default_scale(self.image_size, self.diameter_px[0]) if scale is None
+                      else float(scale))
+        if not 0 < self.scale <= 1:
+            raise ValueError(f"scale must be in (0, 1], got {scale}")
         self.min_area = min_area
         self.min_circularity = float(min_circularity)
         self.centre = centre
         self._spec = {m.name: m for m in self.markers}
         self._model = {m.name: ColourModel.from_ranges(m.hsv_ranges) for m in self.markers}
+        self._frame: FrameState | None = None
+
+    def reset(self) -> None:
+        self._frame = None
+
+    def frame_state(self, frame) -> FrameState:
+        """The `FrameState` of `frame`: the one kept when the frame is the last one seen."""
+        if self._frame is None or not self._frame.is_for(frame):
+            self._frame = FrameState(frame)
+        return self._frame
 
     def detect(self, frame, hints: Mapping[str, SearchHint] | None = None,
                markers: Sequence[str] | None = None) -> dict[str, MarkerObservation]:
-        cache = FrameCache(frame.image)
-        reduced: dict = {}  # window -> its reduced HSV: once per frame, whatever the colour
+        state = self.frame_state(frame)
 
         def search(win, spec):
-            w, h = self.image_size
-            if win.shape[0] * win.shape[1] <= TRACK_MAX_FRACTION * w * h:
-                return self._track(frame.image, cache, win, spec)
-            return self._search(frame.image, cache, win, spec.name, reduced)
+            key = (win.x0, win.y0, win.x1, win.y1, spec.hsv_array().tobytes())
+            if key not in state.results:
+                w, h = self.image_size
+                if win.shape[0] * win.shape[1] <= TRACK_MAX_FRACTION * w * h:
+                    got = self._track(frame.image, state.cache, win, spec)
+                else:
+                    got = self._search(frame.image, state, win, spec.name)
+                state.results[key] = got
+            return state.results[key]
 
         return windowed_search(
             self, hints, markers, search,
@@ -173,25 +243,41 @@ class BlobDetector(Detector):
         blobs = np.array([[c.uv[0], c.uv[1], c.radius] for c in got], float).reshape(-1, 3)
         return got, why, blobs
 
-    def _refine(self, image, cache, spec, u, v, radius):
+    def _refine(self, image, state: FrameState, spec, u, v, radius):
         """Contour measurement in a window of `radius` (+4 px) around a blob."""
         h, w = image.shape[:2]
         sub, _ = search_window(SearchHint(np.array([u, v]), radius), (w, h), pad=4)
-        got, why = find_candidates(
-            cache.hsv(sub), spec.hsv_ranges, sub.offset, diameter_px=self.diameter_px,
-            min_area=self.min_area, min_circularity=self.min_circularity, centre=self.centre,
-            image=image, interior_edges=sub.interior_edges((w, h)), camera=self.camera)
+        key = (sub.x0, sub.y0, sub.x1, sub.y1, spec.hsv_array().tobytes())
+        if key not in state.measured:
+            state.measured[key] = find_candidates(
+                state.cache.hsv(sub), spec.hsv_ranges, sub.offset, diameter_px=self.diameter_px,
+                min_area=self.min_area, min_circularity=self.min_circularity,
+                centre=self.centre, image=image, interior_edges=sub.interior_edges((w, h)),
+                camera=self.camera)
+        got, why = state.measured[key]
         got = [c for c in got if np.hypot(u - c.uv[0], v - c.uv[1]) <= max(radius, c.radius)]
         if not got and not why:
             why = f"{REJECTED_SIZE}: no marker-sized blob at ({u:.0f}, {v:.0f})"
         return got, why
 
     def _reduced(self, image, win: Window, reduced: dict):
-        """HSV of the window reduced by `scale`, and the reduction factors along x and y."""
+        """HSV of the window reduced by `scale`, and the reduction factors along x and y
+        (kept in `reduced`, by window).
+
+        At a scale of 1/n (the default's) the window is first made a whole number of
+        n x n cells, grown into the image (or, at its border, trimmed by less than n
+        pixels): ``cv2.INTER_AREA`` then averages whole cells, 3-4x faster than at a
+        fractional factor.
+        """
         key = (win.x0, win.y0, win.x1, win.y1)
         if key not in reduced:
-            crop = win.crop(image)
             s = self.scale
+            n = round(1.0 / s)
+            if s < 1 and abs(n * s - 1.0) < 1e-9:
+                h, w = image.shape[:2]
+                win = Window(win.x0, win.y0, _whole_cells(win.x0, win.x1, n, w),
+                             _whole_cells(win.y0, win.y1, n, h))
+            crop = win.crop(image)
             if s < 1:
                 size = (max(1, round(crop.shape[1] * s)), max(1, round(crop.shape[0] * s)))
                 small = cv2.resize(crop, size, interpolation=cv2.INTER_AREA)
@@ -201,9 +287,10 @@ class BlobDetector(Detector):
             reduced[key] = (to_hsv(small), sx, sy)
         return reduced[key]
 
-    def _search(self, image, cache, win: Window, name, reduced=None):
+    def _search(self, image, state: FrameState, win: Window, name):
+        """The scale space on a large window, each blob measured at full resolution."""
         spec = self._spec[name]
-        hsv_small, sx, sy = self._reduced(image, win, {} if reduced is None else reduced)
+        hsv_small, sx, sy = self._reduced(image, win, state.reduced)
         lik = self._model[name].weight(hsv_small)
         dmin, dmax = self.diameter_px
         none = np.empty((0, 3))
@@ -230,10 +317,14 @@ class BlobDetector(Detector):
         cands: list[Candidate] = []
         reasons = []
         h, w = image.shape[:2]
-        for u, v, r in blobs:
-            got, why = self._refine(image, cache, spec, u, v, max(2.0 * r, dmin))
+        # Largest first: a smaller blob inside a marker measured already (the scale space's
+        # second peak on a shaded sphere) is that marker, and is not measured again.
+        for u, v, r in blobs[np.argsort(-blobs[:, 2], kind="stable")]:
+            if any(np.hypot(u - c.uv[0], v - c.uv[1]) < c.radius for c in cands):
+                continue
+            got, why = self._refine(image, state, spec, u, v, max(2.0 * r, dmin))
             if not got and why.startswith(REJECTED_SIZE) and "window" in why:
-                got, why = self._refine(image, cache, spec, u, v, dmax / 2 + 4)
+                got, why = self._refine(image, state, spec, u, v, dmax / 2 + 4)
             cands.extend(got)
             if why:
                 reasons.append(why)
@@ -287,6 +378,13 @@ def colour_regions(likelihood: np.ndarray, max_radius: float,
     if sum((b[2] - b[0]) * (b[3] - b[1]) for b in boxes) > whole_above * w * h:
         return [(0, 0, w, h, float(max_radius))]
     return [(int(b[0]), int(b[1]), int(b[2]), int(b[3]), float(b[4])) for b in boxes]
+
+
+def _whole_cells(lo: int, hi: int, n: int, end: int) -> int:
+    """The end of ``[lo, hi)`` moved to a whole number of `n`-pixel cells: out while within
+    ``end``, else in (at least one cell)."""
+    grown = lo + -(-(hi - lo) // n) * n
+    return grown if grown <= end else lo + max(n, (hi - lo) // n * n)
 
 
 def _dedupe(cands: list[Candidate]) -> list[Candidate]:
