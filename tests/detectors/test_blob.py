@@ -1,8 +1,14 @@
 import numpy as np
 import pytest
 
+from scara_view.detectors import blob
 from scara_view.detectors.base import SearchHint
-from scara_view.detectors.blob import BlobDetector, find_blobs
+from scara_view.detectors.blob import (
+    ACQUIRE_RADIUS_PX,
+    BlobDetector,
+    _whole_cells,
+    find_blobs,
+)
 from scara_view.detectors.synthetic import (
     GREEN_BGR,
     RED_BGR,
@@ -86,16 +92,115 @@ def test_options_are_checked(markers):
         BlobDetector(markers, SIZE, scale=2.0)
 
 
-def test_default_scale_searches_one_reduced_size_at_every_resolution(markers):
-    # blob_log's cost grows with the pixels it sees: by default every frame size is reduced
-    # to the same working size, and a small frame is never enlarged.
-    sizes = [(960, 720), (1920, 1440), (3840, 2880)]
-    reduced = set()
-    for w, h in sizes:
-        scale = BlobDetector(markers, (w, h)).scale
-        reduced.add((round(scale * w), round(scale * h)))
-    assert len(reduced) == 1
-    ((w, h),) = reduced
-    assert w < 960 and w / h == pytest.approx(4 / 3)
-    assert BlobDetector(markers, (w // 2, h // 2)).scale == 1.0
+def test_default_scale_follows_the_smallest_marker(markers):
+    # The scale space only has to find markers (each is measured at full resolution
+    # after): by default it runs as coarse as brings the smallest accepted marker to
+    # ACQUIRE_RADIUS_PX, at a whole factor 1/n, never finer than 1/4 at 1920x1440.
+    for size, dmin, n in [((1920, 1440), 25.0, 8), ((1920, 1440), 14.0, 4), ((960, 720), 12.0, 4),
+                          ((3840, 2880), 30.0, 10), ((640, 480), 40.0, 13)]:
+        scale = BlobDetector(markers, size, diameter_px=(dmin, 4 * dmin)).scale
+        assert scale == pytest.approx(1 / n), (size, dmin)
+        assert dmin / 2 * scale >= ACQUIRE_RADIUS_PX
+        assert scale * size[0] <= 480
+    # Without sizes (the wide range) the reduced size is about the same at every resolution.
+    widths = [BlobDetector(markers, (w, w * 3 // 4)).scale * w for w in (960, 1920, 3840)]
+    assert max(widths) / min(widths) < 1.3
+    assert BlobDetector(markers, (160, 120), diameter_px=(2, 20)).scale == 1.0
     assert BlobDetector(markers, (1920, 1440), scale=0.5).scale == 0.5
+
+
+def test_coarse_acquisition_finds_the_smallest_markers(markers):
+    # 12 px spheres, the smallest size accepted, searched over the whole 960x720 frame at
+    # the default 1/4 (a 12 px sphere is 3 px across there): each is found and measured
+    # as at full resolution.
+    size = (960, 720)
+    small = [Sphere((150.3 + 160 * i, 200.6 + 130 * (i % 3)), 6, GREEN_BGR) for i in range(5)]
+    spheres = small + [Sphere((700.4, 560.2), 30, GREEN_BGR), Sphere((300.7, 600.3), 6, RED_BGR)]
+    frame = as_frame(render_frame(size, spheres, jpeg_quality=90))
+    coarse = BlobDetector(markers, size, diameter_px=(12, 64))
+    assert coarse.scale == 0.25
+    fine = BlobDetector(markers, size, diameter_px=(12, 64), scale=1.0)
+    obs, ref = coarse.detect(frame), fine.detect(frame)
+    green = obs["elbow"].candidates
+    assert len(green) == 6
+    for s in spheres[:6]:
+        assert np.min(np.hypot(*(green - s.uv).T)) < 0.5, s
+    assert np.hypot(*(obs["tip"].uv - spheres[6].uv)) < 0.3
+    # The same full-resolution measurements as a search at full resolution.
+    order = np.lexsort(green.T)
+    ref_green = ref["elbow"].candidates
+    np.testing.assert_allclose(green[order], ref_green[np.lexsort(ref_green.T)], atol=1e-6)
+    np.testing.assert_allclose(obs["tip"].uv, ref["tip"].uv, atol=1e-6)
+
+
+def test_window_off_the_cell_grid_still_finds_a_marker_at_the_border(markers):
+    # A wide window (a coasting marker's) whose size is no multiple of 1/scale is grown to
+    # whole cells, or trimmed at the image's border: a marker at the border is still found.
+    sphere = Sphere((620.2, 240.4), 14, GREEN_BGR)
+    frame = as_frame(render_frame(SIZE, [sphere]))
+    det = detector(markers, scale=0.25)
+    hint = {"elbow": SearchHint(np.array([500.0, 250.0]), 201.0)}  # 443 px, to the border
+    o = det.detect(frame, hint, ["elbow"])["elbow"]
+    assert o.found and np.hypot(*(o.uv - sphere.uv)) < 0.3
+
+
+@pytest.mark.parametrize(("lo", "hi", "end", "want"), [
+    (0, 1920, 1920, 1920),     # whole cells already
+    (100, 1323, 1920, 1324),   # grown into the image
+    (1800, 1921, 1921, 1920),  # at the border: trimmed by less than a cell
+    (5, 1921, 1921, 1917),
+    (1915, 1921, 1921, 1921)])  # less than one cell: left as it is
+def test_whole_cells(lo, hi, end, want):
+    assert _whole_cells(lo, hi, 8, end) == want
+
+
+def same(a, b):
+    assert a.found == b.found and a.reason == b.reason
+    np.testing.assert_array_equal(a.uv, b.uv)
+    np.testing.assert_array_equal(a.candidates, b.candidates)
+    np.testing.assert_array_equal(a.extra["blobs"], b.extra["blobs"])
+
+
+def test_one_frames_searches_are_reused_with_the_same_result(markers, scene, monkeypatch):
+    # The pipeline searches a frame again for what its windows missed (one marker, then
+    # another of the same colour): the second search reuses the first, and gives what a
+    # detector that never saw the frame gives.
+    calls = []
+    real = blob.find_blobs
+    monkeypatch.setattr(blob, "find_blobs", lambda *a, **k: calls.append(1) or real(*a, **k))
+    det = detector(markers)
+    elbow = det.detect(scene, None, ["elbow"])["elbow"]
+    n = len(calls)
+    assert n >= 1 and elbow.found
+    base = det.detect(scene, None, ["base"])["base"]
+    assert len(calls) == n  # no second scale space
+    same(base, detector(markers).detect(scene, None, ["base"])["base"])
+    same(elbow, detector(markers).detect(scene, None, ["elbow"])["elbow"])
+    # Another frame (even of the same pixels and index) is searched afresh.
+    calls.clear()
+    det.detect(as_frame(scene.image.copy()), None, ["base"])
+    assert len(calls) == n
+    det.reset()
+    det.detect(scene, None, ["base"])
+    assert len(calls) == 2 * n
+
+
+def test_a_blob_inside_a_measured_marker_is_not_measured_again(markers, monkeypatch):
+    # On a large shaded sphere the scale space may peak twice (its lit and its shaded
+    # side): the larger blob is measured first, the smaller one inside it is that marker.
+    sphere = Sphere((300.4, 240.6), 30, GREEN_BGR)
+    frame = as_frame(render_frame(SIZE, [sphere]))
+    real_blobs, real_measure = blob.find_blobs, blob.find_candidates
+
+    def two_peaks(lik, *a, **k):
+        b = real_blobs(lik, *a, **k)
+        return np.vstack([b, b[:1] * (1, 1, 0.3) + (4, 3, 0)]) if len(b) else b
+
+    measured = []
+    monkeypatch.setattr(blob, "find_blobs", two_peaks)
+    monkeypatch.setattr(blob, "find_candidates",
+                        lambda *a, **k: measured.append(1) or real_measure(*a, **k))
+    o = detector(markers).detect(frame, None, ["elbow"])["elbow"]
+    assert len(o.extra["blobs"]) == 2
+    assert len(measured) == 1
+    assert len(o.candidates) == 1 and np.hypot(*(o.uv - sphere.uv)) < 0.3

@@ -382,9 +382,11 @@ def colour_regions(likelihood: np.ndarray, max_radius: float,
 
 def _whole_cells(lo: int, hi: int, n: int, end: int) -> int:
     """The end of ``[lo, hi)`` moved to a whole number of `n`-pixel cells: out while within
-    ``end``, else in (at least one cell)."""
+    ``end``, else in; `hi` when the span is less than one cell."""
     grown = lo + -(-(hi - lo) // n) * n
-    return grown if grown <= end else lo + max(n, (hi - lo) // n * n)
+    if grown <= end:
+        return grown
+    return lo + (hi - lo) // n * n if hi - lo >= n else hi
 
 
 def _dedupe(cands: list[Candidate]) -> list[Candidate]:
