@@ -204,3 +204,29 @@ def test_a_blob_inside_a_measured_marker_is_not_measured_again(markers, monkeypa
     assert len(o.extra["blobs"]) == 2
     assert len(measured) == 1
     assert len(o.candidates) == 1 and np.hypot(*(o.uv - sphere.uv)) < 0.3
+
+
+def test_a_large_tracked_window_is_measured_coarse_to_fine(markers, monkeypatch):
+    # A tracked window over 400x400 px (but under TRACK_MAX_FRACTION of the frame) is
+    # thresholded on every 4th pixel and measured only around its colour blobs, as the
+    # contour detector does: the same candidates as the whole window at full resolution.
+    size = (1280, 960)
+    spheres = [Sphere((600.3, 480.6), 20, GREEN_BGR), Sphere((710.2, 420.4), 12, GREEN_BGR)]
+    frame = as_frame(render_frame(size, spheres, [Blob((560, 600), (40, 9), GREEN_BGR, 10)]))
+    hint = {"elbow": SearchHint(np.array([640.0, 500.0]), 165.0)}  # a 410x410 px window
+    coarse = BlobDetector(markers, size, diameter_px=(24, 80))
+    assert coarse.coarse == 4
+    windows = []
+    real = blob.find_candidates
+    monkeypatch.setattr(blob, "find_candidates",
+                        lambda hsv, *a, **k: windows.append(hsv.shape[:2]) or real(hsv, *a, **k))
+    o = coarse.detect(frame, hint, ["elbow"])["elbow"]
+    assert windows and max(h * w for h, w in windows) < 0.25 * 410 * 410
+    full = BlobDetector(markers, size, diameter_px=(24, 80), coarse=1)
+    ref = full.detect(frame, hint, ["elbow"])["elbow"]
+    assert len(o.candidates) == 2  # the leaf is not a candidate
+    np.testing.assert_allclose(o.candidates, ref.candidates, atol=0.01)
+    for s in spheres:
+        assert np.min(np.hypot(*(o.candidates - s.uv).T)) < 0.3
+    with pytest.raises(ValueError, match="coarse"):
+        BlobDetector(markers, size, coarse=0)

@@ -52,14 +52,13 @@ from .base import NO_COLOUR, REJECTED_SHAPE, REJECTED_SIZE, Detector, MarkerObse
 from .colour import NEGLIGIBLE, ColourModel, Window, search_window, to_hsv
 from .contour import (
     Candidate,
-    FrameCache,
     drop_out_of_view,
     find_candidates,
     image_scale,
     observation,
-    windowed_search,
     within_size,
 )
+from .search import COARSE_MIN_PIXELS, FrameCache, coarse_to_fine, windowed_search
 from .sizes import detector_diameters, union
 
 METHODS = ("log", "dog", "doh")
@@ -173,6 +172,12 @@ class BlobDetector(Detector):
         ellipse); default 0.7.
     centre : {'limb', 'circle', 'centroid', 'ellipse', 'enclosing'}
         Sub-pixel centre method of the refinement, as the contour detector's.
+    coarse : int, optional
+        A tracked window larger than 400x400 px is thresholded on every
+        ``coarse``-th pixel first and each colour blob measured at full
+        resolution around itself (`search.coarse_to_fine`), as the contour
+        detector does; default ``d_min / 6`` (4 at most), 1 measures the
+        whole window at full resolution.
     """
 
     name = "blob"
@@ -182,7 +187,7 @@ class BlobDetector(Detector):
                  num_sigma: int = 6, diameter_px=None, min_area: float | None = None,
                  min_circularity: float = 0.7, centre: str = "limb",
                  min_diameter_px: float | None = None,
-                 max_diameter_px: float | None = None, **options):
+                 max_diameter_px: float | None = None, coarse: int | None = None, **options):
         super().__init__(markers, image_size, camera, **options)
         if method not in METHODS:
             raise ValueError(f"unknown blob method {method!r}; valid: {', '.join(METHODS)}")
@@ -199,6 +204,10 @@ class BlobDetector(Detector):
         self.min_area = min_area
         self.min_circularity = float(min_circularity)
         self.centre = centre
+        dmin = self.diameter_px[0]
+        self.coarse = int(coarse) if coarse is not None else max(1, min(4, int(dmin / 6)))
+        if self.coarse < 1:
+            raise ValueError(f"coarse must be a whole number >= 1, got {coarse}")
         self._spec = {m.name: m for m in self.markers}
         self._model = {m.name: ColourModel.from_ranges(m.hsv_ranges) for m in self.markers}
         self._frame: FrameState | None = None
@@ -233,15 +242,25 @@ class BlobDetector(Detector):
                                           blobs=got[2].copy()))
 
     def _track(self, image, cache, win: Window, spec):
-        """A small window (a locked marker's): the full-scale measurement alone, no scale space."""
-        h, w = image.shape[:2]
-        got, why = find_candidates(
-            cache.hsv(win), spec.hsv_ranges, win.offset, diameter_px=self.diameter_px,
-            min_area=self.min_area, min_circularity=self.min_circularity, centre=self.centre,
-            image=image, interior_edges=win.interior_edges((w, h)), camera=self.camera)
+        """A small window (a locked marker's): the full-scale measurement alone, no scale
+        space; coarse-to-fine when it is larger than 400x400 px, as the contour detector's."""
+        if self.coarse > 1 and win.shape[0] * win.shape[1] > COARSE_MIN_PIXELS:
+            got, why = coarse_to_fine(cache, win, spec.hsv_ranges, self.coarse, self.diameter_px,
+                                      self.min_area,
+                                      lambda sub: self._measure(image, cache, sub, spec))
+        else:
+            got, why = self._measure(image, cache, win, spec)
         got, why = drop_out_of_view(got, why, self.camera)
         blobs = np.array([[c.uv[0], c.uv[1], c.radius] for c in got], float).reshape(-1, 3)
         return got, why, blobs
+
+    def _measure(self, image, cache, win: Window, spec):
+        """The contour detector's full-resolution measurement of one window."""
+        h, w = image.shape[:2]
+        return find_candidates(
+            cache.hsv(win), spec.hsv_ranges, win.offset, diameter_px=self.diameter_px,
+            min_area=self.min_area, min_circularity=self.min_circularity, centre=self.centre,
+            image=image, interior_edges=win.interior_edges((w, h)), camera=self.camera)
 
     def _refine(self, image, state: FrameState, spec, u, v, radius):
         """Contour measurement in a window of `radius` (+4 px) around a blob."""

@@ -3,7 +3,8 @@
 `windowed_search` runs a detector's measurement once per (window, colour);
 `coarse_boxes` finds colour blobs on every ``step``-th pixel of a large window
 (the whole frame, at acquisition) so that each is measured at full resolution
-only around itself; `FrameCache` keeps one frame's conversions for its windows.
+only around itself (`coarse_to_fine`); `FrameCache` keeps one frame's
+conversions for its windows.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import numpy as np
 
 from .base import (
     NO_COLOUR,
+    REJECTED_SHAPE,
     REJECTED_SIZE,
     Detector,
     MarkerObservation,
@@ -88,6 +90,53 @@ def coarse_boxes(hsv_small: np.ndarray, hsv_ranges, step: int, diameter_px, min_
         return [], (f"{REJECTED_SIZE}: only speckle ({n_raw * step * step} px) passed the "
                     f"HSV test, no blob of {min_area:.0f} px^2")
     return boxes, ""
+
+
+def coarse_to_fine(cache: FrameCache, win: Window, hsv_ranges, step: int, diameter_px,
+                   min_area, measure) -> tuple[list, str]:
+    """Measure a large window blob by blob: colour blobs found on every `step`-th pixel
+    (`coarse_boxes`), each measured at full resolution in a window around it.
+
+    Parameters
+    ----------
+    cache : FrameCache
+        The frame's (for `FrameCache.coarse`).
+    win : Window
+        The large window.
+    hsv_ranges, step, diameter_px, min_area
+        As `coarse_boxes` takes them.
+    measure : callable
+        ``measure(sub_window) -> (candidates, reason)``, the full-resolution measurement.
+
+    Returns
+    -------
+    The candidates (best first) and, when there are none, the miss reason
+    (the most telling of the blobs': shape before size before colour).
+    A blob more than three largest markers across is not measured.
+    """
+    boxes, why = coarse_boxes(cache.coarse(win, step), hsv_ranges, step, diameter_px, min_area)
+    if not boxes:
+        return [], why
+    cands: list = []
+    reasons = []
+    dmax = diameter_px[1]
+    for x0, y0, x1, y1 in boxes:
+        pad = 4 + int(0.25 * max(x1 - x0, y1 - y0))
+        sub = Window(max(win.x0, win.x0 + x0 - pad), max(win.y0, win.y0 + y0 - pad),
+                     min(win.x1, win.x0 + x1 + pad), min(win.y1, win.y0 + y1 + pad))
+        if max(sub.shape) > 3 * dmax:
+            reasons.append(f"{REJECTED_SIZE}: a blob {x1 - x0}x{y1 - y0} px, larger than "
+                           f"{dmax:.0f} px")
+            continue
+        got, r = measure(sub)
+        cands.extend(got)
+        if r:
+            reasons.append(r)
+    if cands:
+        return sorted(cands, key=lambda c: -c.score), ""
+    rank = {NO_COLOUR: 0, REJECTED_SIZE: 1, REJECTED_SHAPE: 2}
+    reasons.sort(key=lambda r: -rank.get(r.split(":", 1)[0], 0))
+    return [], reasons[0]
 
 
 def windowed_search(det: Detector, hints, markers, search, observe) -> dict[str, MarkerObservation]:
