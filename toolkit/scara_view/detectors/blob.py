@@ -19,17 +19,20 @@ The scale space is the expensive step, and it is only needed to *acquire* a
 marker. Once a tracker has locked on, its hint window is small (at most
 `TRACK_MAX_FRACTION` of the frame; the pipeline's windows after lock are under
 8 %): that window is measured directly with step 3, as the contour detector
-does, and the blob search runs only on large windows (the whole frame at
-acquisition, a coasting tracker's wide one).
+does (coarse-to-fine when it is over 400x400 px: colour blobs found on every
+``coarse``-th pixel, each measured at full resolution around itself), and
+the blob search runs only on large windows (the whole frame at acquisition,
+a coasting tracker's wide one).
 
 The scale space only has to *find* a marker, since step 3 measures it at full
 resolution, so it runs as coarse as the smallest marker allows: by default
 the reduction brings the smallest accepted marker to a radius of
 `ACQUIRE_RADIUS_PX` (1.5 px; 1/8 at 1920x1440 for 25 px markers), never
 finer than 1/4 at 1920x1440. Its cost grows as the cube of the scale (pixels
-times kernel length): at 1920x1440 the whole-frame search of the simulator's
-two green markers took 15-30 ms at 1/4 and takes 2-4 ms at 1/8, with the
-same measurements. The sigmas are spaced logarithmically (a scale space's
+times kernel length): on the simulated 1920x1440 wander session the
+``blob_log`` call of a whole-frame search for the two green markers took
+15-34 ms at 1/4 and takes 3-5 ms at 1/8, and the pipeline's estimates are
+the same to 2e-6 px. The sigmas are spaced logarithmically (a scale space's
 usual spacing: the same relative step at every size, and fewer large,
 costly kernels than a linear spacing).
 
@@ -152,9 +155,9 @@ class BlobDetector(Detector):
         scikit-image blob detector (default ``log``).
     scale : float, optional
         Reduction of the search window before blob detection, at most 1;
-        default `default_scale`: the smallest accepted marker at a radius of
-        1.5 px (1/8 at 1920x1440 for 25 px markers), never finer than 1/4
-        at 1920x1440.
+        default a whole 1/n, as coarse as brings the smallest accepted marker
+        to a radius of 1.5 px (1/8 at 1920x1440 for 25 px markers), never
+        finer than 1/4 at 1920x1440.
     threshold : float, optional
         Blob response threshold; default per method (`DEFAULT_THRESHOLD`).
     num_sigma : int
@@ -174,10 +177,9 @@ class BlobDetector(Detector):
         Sub-pixel centre method of the refinement, as the contour detector's.
     coarse : int, optional
         A tracked window larger than 400x400 px is thresholded on every
-        ``coarse``-th pixel first and each colour blob measured at full
-        resolution around itself (`search.coarse_to_fine`), as the contour
-        detector does; default ``d_min / 6`` (4 at most), 1 measures the
-        whole window at full resolution.
+        ``coarse``-th pixel first and each colour blob in it measured at full
+        resolution, as the contour detector does; default ``d_min / 6`` (at
+        most 4); 1 measures the whole window at full resolution.
     """
 
     name = "blob"
