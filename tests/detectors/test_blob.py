@@ -230,3 +230,25 @@ def test_a_large_tracked_window_is_measured_coarse_to_fine(markers, monkeypatch)
         assert np.min(np.hypot(*(o.candidates - s.uv).T)) < 0.3
     with pytest.raises(ValueError, match="coarse"):
         BlobDetector(markers, size, coarse=0)
+
+
+def test_a_blob_within_a_window_measured_already_is_not_measured_again(markers, monkeypatch):
+    # A second peak beside a marker (on a leaf, say) whose window lies inside the marker's
+    # window: that window's measurement saw everything there, so it answers for both.
+    sphere = Sphere((300.4, 240.6), 30, GREEN_BGR)
+    frame = as_frame(render_frame(SIZE, [sphere]))
+    real_blobs, real_measure = blob.find_blobs, blob.find_candidates
+
+    def beside(lik, *a, **k):
+        b = real_blobs(lik, *a, **k)
+        return np.vstack([b, b[:1] * (1, 1, 0.1) + (10, 0, 0)]) if len(b) else b
+
+    measured = []
+    monkeypatch.setattr(blob, "find_blobs", beside)
+    monkeypatch.setattr(blob, "find_candidates",
+                        lambda *a, **k: measured.append(1) or real_measure(*a, **k))
+    o = detector(markers, scale=0.25).detect(frame, None, ["elbow"])["elbow"]
+    second = o.extra["blobs"][1]
+    assert np.hypot(*(second[:2] - sphere.uv)) > sphere.radius  # outside the marker
+    assert len(measured) == 1
+    assert len(o.candidates) == 1 and np.hypot(*(o.uv - sphere.uv)) < 0.3

@@ -40,7 +40,11 @@ One frame's searches are kept for the frame (`FrameState`): the pipeline
 asks again for the markers its windows missed, over the whole frame, and a
 second time when the first retry placed another marker; the reduced frame,
 the blobs and their full-resolution measurements of that frame are reused,
-not computed again.
+not computed again. A blob whose measurement window lies inside one measured
+already (a second peak on a marker or a leaf beside it) takes that window's
+measurement, which saw everything in its own: on the simulated `jumps`
+session (leaves, 15-degree jumps) a whole-frame search finds 17-20 blobs on
+green things, and most of the search's time is their measurement.
 """
 
 from __future__ import annotations
@@ -265,10 +269,14 @@ class BlobDetector(Detector):
             image=image, interior_edges=win.interior_edges((w, h)), camera=self.camera)
 
     def _refine(self, image, state: FrameState, spec, u, v, radius):
-        """Contour measurement in a window of `radius` (+4 px) around a blob."""
+        """Contour measurement in a window of `radius` (+4 px) around a blob (or in a
+        window of this frame, measured already, that holds that one)."""
         h, w = image.shape[:2]
         sub, _ = search_window(SearchHint(np.array([u, v]), radius), (w, h), pad=4)
-        key = (sub.x0, sub.y0, sub.x1, sub.y1, spec.hsv_array().tobytes())
+        colour = spec.hsv_array().tobytes()
+        key = next((k for k in state.measured if k[4] == colour and k[0] <= sub.x0
+                    and k[1] <= sub.y0 and k[2] >= sub.x1 and k[3] >= sub.y1),
+                   (sub.x0, sub.y0, sub.x1, sub.y1, colour))
         if key not in state.measured:
             state.measured[key] = find_candidates(
                 state.cache.hsv(sub), spec.hsv_ranges, sub.offset, diameter_px=self.diameter_px,
