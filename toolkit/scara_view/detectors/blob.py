@@ -29,12 +29,12 @@ resolution, so it runs as coarse as the smallest marker allows: by default
 the reduction brings the smallest accepted marker to a radius of
 `ACQUIRE_RADIUS_PX` (1.5 px; 1/8 at 1920x1440 for 25 px markers), never
 finer than 1/4 at 1920x1440. Its cost grows as the cube of the scale (pixels
-times kernel length): on the simulated 1920x1440 wander session the
-``blob_log`` call of a whole-frame search for the two green markers took
-15-34 ms at 1/4 and takes 3-5 ms at 1/8, and the pipeline's estimates are
-the same to 2e-6 px. The sigmas are spaced logarithmically (a scale space's
-usual spacing: the same relative step at every size, and fewer large,
-costly kernels than a linear spacing).
+times kernel length): on the simulated 1920x1440 wander session a
+``blob_log`` call took 13 ms at 1/4 and takes 4.5 ms at 1/8, and the
+pipeline's estimates are the same to 0.0002 px (docs/performance.md). The
+sigmas are spaced logarithmically (a scale space's usual spacing: the same
+relative step at every size, and fewer large, costly kernels than a linear
+spacing).
 
 One frame's searches are kept for the frame (`FrameState`): the pipeline
 asks again for the markers its windows missed, over the whole frame, and a
@@ -42,9 +42,9 @@ second time when the first retry placed another marker; the reduced frame,
 the blobs and their full-resolution measurements of that frame are reused,
 not computed again. A blob whose measurement window lies inside one measured
 already (a second peak on a marker or a leaf beside it) takes that window's
-measurement, which saw everything in its own: on the simulated `jumps`
-session (leaves, 15-degree jumps) a whole-frame search finds 17-20 blobs on
-green things, and most of the search's time is their measurement.
+measurement, which saw everything in its own: with leaves in view a
+whole-frame search finds many blobs on them, and most of the search's time
+is their measurement.
 """
 
 from __future__ import annotations
