@@ -24,9 +24,10 @@ disc, 0.5 for a 2:1 ellipse, low for a crescent, and unlike ``4 pi A / P^2``
 it is not biased low for small digitised discs (a 20 px disc scores 0.83 on
 ``4 pi A / P^2``).
 
-Windows larger than 400x400 px (the whole frame, for acquisition) are first
-thresholded on every ``coarse``-th pixel (`coarse_boxes`); each blob found is
-then measured as above in a small full-resolution window around it.
+Windows larger than 200x200 px (the whole frame at acquisition, and a
+tracked marker's window at high resolution) are first thresholded on every
+``coarse``-th pixel (`coarse_boxes`); each blob found is then measured as
+above in a small full-resolution window around it.
 
 Centre (``centre`` option)
 --------------------------
@@ -152,7 +153,7 @@ class ContourDetector(Detector):
         that recovers the shaded underside (`colour.hysteresis_mask`); default
         ``(0.7, 0.3)``. None uses the plain HSV mask (the paper's).
     coarse : int, optional
-        Windows larger than 400x400 px (the whole frame) are searched on every
+        Windows larger than 200x200 px (`COARSE_MIN_PIXELS`) are searched on every
         ``coarse``-th pixel first and each blob found is measured at full
         resolution (`coarse_boxes`); default ``d_min / 6`` (2 at 1920x1440),
         1 searches at full resolution.

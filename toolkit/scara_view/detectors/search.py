@@ -48,7 +48,10 @@ class FrameCache:
         return self._hsv[key]
 
 
-COARSE_MIN_PIXELS = 400 * 400  # windows larger than this are searched coarse-to-fine
+#: Windows larger than this (pixels) are searched coarse-to-fine: the whole frame at acquisition,
+#: and a tracked marker's window at 1920x1440 (up to ~380 px square), where the colour conversion,
+#: mask and morphology of the whole window cost as much as the marker's measurement.
+COARSE_MIN_PIXELS = 200 * 200
 
 
 def coarse_hsv(bgr: np.ndarray, step: int) -> np.ndarray:

@@ -334,10 +334,12 @@ class CameraModel:
             self._cache[key] = (m1, m2, P)
         return self._cache[key]
 
-    def undistort_image(self, image, size=None, balance: float = 0.0) -> np.ndarray:
-        """Undistort a raw image with cached maps (see `undistort_maps`)."""
+    def undistort_image(self, image, size=None, balance: float = 0.0,
+                        interpolation: int = cv2.INTER_LINEAR) -> np.ndarray:
+        """Undistort a raw image with cached maps (see `undistort_maps`); `interpolation` is
+        ``cv2.remap``'s."""
         m1, m2, _ = self.undistort_maps(size, balance)
-        return cv2.remap(image, m1, m2, cv2.INTER_LINEAR)
+        return cv2.remap(image, m1, m2, interpolation)
 
 
 def _rescale_camera_matrix(P, size, new_size) -> np.ndarray:

@@ -4,7 +4,8 @@
 (OpenCV's remap and encode release the GIL, so the main thread goes on with the
 next frame) and logs it to ``undistorted/image``; at most one frame waits, so
 memory stays bounded. Its size is `undistorted_view_size`: half the raw
-frame, at most `UNDISTORTED_MAX_WIDTH` pixels wide, unless asked otherwise.
+frame, at most `UNDISTORTED_MAX_WIDTH` pixels wide, unless asked otherwise;
+smaller than half, it is sampled nearest (`view_interpolation`).
 Markers are drawn on it through the view's camera matrix `P`
 (``uv = P [x, y, 1]`` for normalized image coordinates ``x, y``).
 """
@@ -38,6 +39,18 @@ def undistorted_view_size(image_size, scale: float | None = None) -> tuple[int, 
     return max(16, int(round(w * scale))), max(16, int(round(h * scale)))
 
 
+def view_interpolation(image_size, size) -> int:
+    """``cv2.remap``'s interpolation for a view of `size` from raw frames of `image_size`.
+
+    Bilinear down to half the raw size, where its 2x2 taps average the four
+    pixels a view pixel stands for; nearest below that (a 1920x1440 frame's
+    640x480 view), where bilinear no longer averages them either and reads
+    twice the raw rows: the view's remap takes a quarter less CPU, which a
+    logged replay at that size needs (``benchmarks/bench_replay_parts.py``).
+    """
+    return cv2.INTER_NEAREST if size[0] < 0.5 * image_size[0] else cv2.INTER_LINEAR
+
+
 def encode_jpeg(image: np.ndarray, quality: int = 85) -> bytes:
     """JPEG bytes of a BGR image (``ValueError`` if OpenCV cannot encode it)."""
     ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, quality])
@@ -61,6 +74,7 @@ class UndistortedView:
         self.rec = rec
         self.camera = camera
         self.size = tuple(size)
+        self.interpolation = view_interpolation(camera.image_size, self.size)
         self._pool: ThreadPoolExecutor | None = None
         self._pending: Future | None = None
 
@@ -90,7 +104,7 @@ class UndistortedView:
         self.rec.set_time("frame", sequence=index)
         self.rec.set_time("time", duration=float(t))
         try:
-            und = self.camera.undistort_image(image, self.size)
+            und = self.camera.undistort_image(image, self.size, interpolation=self.interpolation)
             self.rec.log(paths.UNDISTORTED_IMAGE,
                          rr.EncodedImage(contents=encode_jpeg(und, 80), media_type="image/jpeg"))
         except Exception as e:  # a view must not end the replay: say so in the recording
