@@ -396,12 +396,13 @@ def limb_points(image: np.ndarray, centre, radius, n_rays: int = 48,
     outer = (o >= bands[:, None]) & (o <= reach[:, None])
     if not inner.any() or not outer.any():
         return (np.empty((0, 2)), np.empty(0, int)) if return_index else np.empty((0, 2))
-    M = _linear_extrapolation(off, prof, inner)   # (n_rays, len(off), C)
-    B = _linear_extrapolation(off, prof, outer)
-    d = M - B
-    dd = (d * d).sum(axis=2)
     at_edge = int(np.clip(np.searchsorted(off, 0.0), 0, len(off) - 1))
-    ok = inside_img & (np.sqrt(dd[:, at_edge]) >= min_contrast) & (radii > reach)
+    # The marker's colour M(r) and the background's B(r): one line per ray and channel.
+    lines = _line_fits(off, prof, np.stack([inner, outer]))
+    M0, B0 = _line_values(lines, off[at_edge])[..., 0, :]     # (n_rays, C) each, at the edge
+    d = M0 - B0
+    dd = (d * d).sum(axis=1)
+    ok = inside_img & (np.sqrt(dd) >= min_contrast) & (radii > reach)
     ok &= inner.sum(axis=1) >= 2
     ok &= outer.sum(axis=1) >= 2
     rows = np.arange(n_rays)
@@ -409,12 +410,12 @@ def limb_points(image: np.ndarray, centre, radius, n_rays: int = 48,
     if edge in ("gradient", "distance"):
         if edge == "distance":
             # Colour distance from the marker's own colour.
+            M = _line_values(lines, off, 0)
             e = np.sqrt(((prof - M) ** 2).sum(axis=2))
         else:
             # Position along the marker-to-background colour axis.
-            e = -(prof * d[:, at_edge:at_edge + 1, :]).sum(axis=2) / np.sqrt(
-                np.maximum(dd[:, at_edge:at_edge + 1], 1e-9))
-        g = np.gradient(e, step, axis=1)
+            e = -(prof * d[:, None, :]).sum(axis=2) / np.sqrt(np.maximum(dd[:, None], 1e-9))
+        g = _gradient(e, step)
         g[~mid] = -np.inf
         k = np.clip(np.argmax(g, axis=1), 1, len(off) - 2)
         g0, g1, g2 = g[rows, k - 1], g[rows, k], g[rows, k + 1]
@@ -425,7 +426,8 @@ def limb_points(image: np.ndarray, centre, radius, n_rays: int = 48,
         re = radii + off[k] + np.clip(sub, -1.0, 1.0) * step
         ok &= g1 > 0
     else:
-        a = ((prof - B) * d).sum(axis=2) / np.maximum(dd, 1e-9)
+        B = _line_values(lines, off, 1)
+        a = ((prof - B) * d[:, None, :]).sum(axis=2) / np.maximum(dd[:, None], 1e-9)
         # The last sample from the inside where a >= 1/2, followed by one below.
         above = a >= 0.5
         cross = above[:, :-1] & ~above[:, 1:]
@@ -440,19 +442,40 @@ def limb_points(image: np.ndarray, centre, radius, n_rays: int = 48,
     return (pts[ok], np.flatnonzero(ok)) if return_index else pts[ok]
 
 
-def _linear_extrapolation(r, prof, sel):
-    """Per ray and channel, the least-squares line through the samples ``sel`` selects
-    (``(n_rays, len(r))`` bool, one set per ray) over ``r``, evaluated at every ``r``:
-    shape of `prof`."""
-    W = np.asarray(sel, dtype=np.float64)
-    sw = np.maximum(W.sum(axis=1, keepdims=True), 1e-12)               # (n, 1)
-    rm = (W * r[None, :]).sum(axis=1, keepdims=True) / sw              # (n, 1)
-    dr = (r[None, :] - rm) * W                                          # (n, len(r))
-    var = (dr * (r[None, :] - rm)).sum(axis=1, keepdims=True)           # (n, 1)
-    pm = (W[..., None] * prof).sum(axis=1, keepdims=True) / sw[..., None]
-    cov = (dr[..., None] * (prof - pm)).sum(axis=1, keepdims=True)
+def _line_fits(r, prof, sel):
+    """Per selection, ray and channel, the least-squares line through the samples `sel` picks.
+
+    `prof` is ``(n_rays, len(r), C)``; `sel` is ``(S, n_rays, len(r))`` bool (S sets of
+    samples per ray). Returns ``(mean value, slope, mean r)``, shaped ``(S, n_rays, 1, C)``,
+    ``(S, n_rays, 1, C)`` and ``(S, n_rays, 1, 1)``: the line is
+    ``value + slope (r - mean r)`` (`_line_values`).
+    """
+    W = np.asarray(sel, dtype=np.float64)                              # (S, n, L)
+    sw = np.maximum(W.sum(axis=2, keepdims=True), 1e-12)               # (S, n, 1)
+    rm = (W * r).sum(axis=2, keepdims=True) / sw                       # (S, n, 1)
+    dr = (r - rm) * W                                                  # (S, n, L)
+    var = (dr * (r - rm)).sum(axis=2, keepdims=True)                   # (S, n, 1)
+    pm = (W[..., None] * prof).sum(axis=2, keepdims=True) / sw[..., None]
+    cov = (dr[..., None] * (prof - pm)).sum(axis=2, keepdims=True)
     slope = np.where(var[..., None] > 0, cov / np.maximum(var[..., None], 1e-12), 0.0)
-    return pm + slope * (r[None, :, None] - rm[..., None])
+    return pm, slope, rm[..., None]
+
+
+def _line_values(lines, r, which=None):
+    """`_line_fits`'s lines evaluated at ``r`` (a scalar or ``(L,)``): ``(S, n_rays, L, C)``,
+    or ``(n_rays, L, C)`` for the selection `which` alone."""
+    pm, slope, rm = (x if which is None else x[which] for x in lines)
+    r = np.atleast_1d(np.asarray(r, dtype=np.float64))
+    return pm + slope * (r[:, None] - rm)
+
+
+def _gradient(e, step):
+    """``np.gradient(e, step, axis=1)``: central differences, one-sided at the ends."""
+    g = np.empty_like(e)
+    g[:, 1:-1] = (e[:, 2:] - e[:, :-2]) / (2.0 * step)
+    g[:, 0] = (e[:, 1] - e[:, 0]) / step
+    g[:, -1] = (e[:, -1] - e[:, -2]) / step
+    return g
 
 
 def sphere_centre_pixel(camera, limb_pts) -> np.ndarray | None:
