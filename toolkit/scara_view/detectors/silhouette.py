@@ -253,9 +253,9 @@ def fit_sphere_silhouette(image, camera, axis, half_angle: float, rounds: int = 
     a = a / np.linalg.norm(a)
     al = float(half_angle)
     out = None
+    outline = cone_outline(camera, a, al, n_rays)
+    c = camera.rays_to_pixel(a[None])[0]
     for _ in range(rounds):
-        outline = cone_outline(camera, a, al, n_rays)
-        c = camera.rays_to_pixel(a[None])[0]
         if not (np.isfinite(outline).all() and np.isfinite(c).all()):
             return out
         vec = outline - c
@@ -289,4 +289,5 @@ def fit_sphere_silhouette(image, camera, axis, half_angle: float, rounds: int = 
                "outline": new_outline, "used": int(kept.sum()), "rms_px": rms}
         if moved < 0.05:
             break
+        outline, c = new_outline, uv  # the next round starts from this cone
     return out
