@@ -267,3 +267,27 @@ def test_flat_diameter_options_for_pipeline_specs(markers):
                      14: (True, True, True),
                      20: (True, False, True),   # above max_diameter_px=30 only
                      80: (False, False, False)}  # above the default maximum: all three
+
+
+def test_a_known_blob_is_a_candidate_at_its_known_place_unmeasured(markers):
+    """`known` (a locked base): its blob is reported where the caller knows it, ranked last;
+    the other blobs are measured as without it."""
+    from scara_view.detectors.base import KnownBlob
+
+    img = render_frame(SIZE, [Sphere((150.3, 240.6), 20, GREEN_BGR),
+                              Sphere((420.6, 350.1), 16, GREEN_BGR)], jpeg_quality=90)
+    frame = as_frame(img)
+    det = detector(markers, coarse=2)
+    plain = det.detect(frame, markers=["elbow"])["elbow"]
+    base = KnownBlob("base", np.array([150.0, 240.0]), 20.0)
+    told = det.detect(frame, markers=["elbow"], known=[base])["elbow"]
+    assert len(plain.candidates) == len(told.candidates) == 2
+    np.testing.assert_allclose(told.candidates[-1], base.uv)  # as given, not measured
+    other = np.argmax(plain.candidates[:, 0])  # the sphere at u = 420
+    np.testing.assert_allclose(told.candidates[0], plain.candidates[other], atol=1e-9)
+    assert told.extra["candidate_radii"][-1] == 20.0
+    # Only the known blob in view: it is still the (only) candidate.
+    alone = as_frame(render_frame(SIZE, [Sphere((150.3, 240.6), 20, GREEN_BGR)]))
+    got = det.detect(alone, markers=["elbow"], known=[base])["elbow"]
+    assert got.found and np.allclose(got.candidates, [base.uv])
+    assert ContourDetector.takes_known

@@ -349,3 +349,46 @@ def test_a_tip_turned_away_against_the_elbow_is_searched_again(synth):
     est = p.step(synth.frame(2, a2, b2, t=4.0, blobs=blobs))
     assert est.status == "measured", {k: v.reason for k, v in est.markers.items()}
     assert abs(np.degrees(est.joint2 - b2)) < 0.5
+
+
+def test_the_locked_base_is_not_measured_again_in_a_whole_frame_search(synth):
+    """Once a fixed base is locked, a whole-frame search is told where it is (`KnownBlob`) and
+    leaves its blob unmeasured: the estimates are those of a search that measures it."""
+    text = "contour(coarse=2)+kalman"  # coarse-to-fine, as at 1920x1440 (these markers are small)
+    p, q = _pipeline(synth, text), _pipeline(synth, text)
+    q.detector.takes_known = False  # measures every blob, as any plugin does
+    known_seen = []
+    detect = p.detector.detect
+
+    def spy(frame, hints=None, markers=None, **kw):
+        known_seen.append([k.name for k in kw.get("known", ())])
+        return detect(frame, hints, markers, **kw)
+
+    p.detector.detect = spy
+    measured = {id(p): 0, id(q): 0}  # blobs measured at full resolution
+
+    def counting(pipe):
+        measure = pipe.detector._measure
+
+        def count(*a):
+            measured[id(pipe)] += 1
+            return measure(*a)
+        return count
+
+    p.detector._measure, q.detector._measure = counting(p), counting(q)
+    # Jumps of 30-60 degrees: the windows miss and the whole frame is searched; frame 8 hides
+    # the elbow where it was in frame 7, so that search sees the base's blob alone.
+    j1 = np.radians([0, 10, 20, 30, 40, -20, 30, 0, 0, 40])
+    j2 = np.radians([20, 10, 0, -10, -20, 30, -30, -20, -20, 0])
+    for i, (a, b) in enumerate(zip(j1, j2, strict=True)):
+        f = synth.frame(i, a, b, t=2.0 * i, hide=("elbow",) if i == 8 else ())
+        ep, eq = p.step(f), q.step(f)
+        for m in ROLES:
+            assert ep.markers[m].status == eq.markers[m].status, (i, m)
+            assert ep.markers[m].reason == eq.markers[m].reason, (i, m)
+            np.testing.assert_allclose(ep.markers[m].uv, eq.markers[m].uv, atol=1e-9)
+        if i == 8:  # the base's blob, not measured, turned away as before
+            assert ep.markers["elbow"].reason == eq.markers["elbow"].reason != ""
+    assert ["base"] in known_seen  # the whole-frame searches after the lock were told
+    assert known_seen[0] == []  # not before it
+    assert measured[id(p)] < measured[id(q)]  # and left the base's blob unmeasured

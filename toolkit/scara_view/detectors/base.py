@@ -9,6 +9,13 @@ filter does). Detectors are registered by name in the entry-point group
 marker is locked only a window around the prediction is searched; a marker
 with no hint is searched over the whole frame (acquisition).
 
+A detector that sets ``takes_known = True`` also takes ``known``: blobs the
+caller has located for good (`KnownBlob`: a base that does not move, once
+locked). It may leave a blob centred on one unmeasured and report it as a
+candidate at the known place, ranked last: the pipeline assigns it as it
+would the measured blob, so this only saves a full-resolution measurement
+in a whole-frame search.
+
 A detector reports *candidates*: every blob that passed its colour and shape
 tests, best first. Markers that share a colour (base and elbow are both green)
 see the same candidates; the pipeline assigns them using the arm's geometry,
@@ -44,6 +51,19 @@ class SearchHint:
 
     uv: np.ndarray
     radius: float
+
+
+@dataclass(frozen=True)
+class KnownBlob:
+    """A blob the caller has located already: ``name`` (a marker), its pixel and radius."""
+
+    name: str
+    uv: np.ndarray
+    radius: float
+
+    def covers(self, uv) -> bool:
+        """Whether a pixel lies on this blob (within its radius)."""
+        return bool(np.hypot(*(np.asarray(uv, dtype=np.float64) - self.uv)) <= self.radius)
 
 
 def _empty2():
@@ -118,6 +138,8 @@ class Detector(ABC):
     """
 
     name: ClassVar[str] = ""
+    #: Whether `detect` takes ``known`` (a sequence of `KnownBlob`); see the module docstring.
+    takes_known: ClassVar[bool] = False
 
     def __init__(self, markers: Sequence[MarkerSpec], image_size: tuple[int, int],
                  camera: CameraModel | None = None, **options):

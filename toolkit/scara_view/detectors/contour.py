@@ -82,6 +82,7 @@ from .base import (
     REJECTED_SHAPE,
     REJECTED_SIZE,
     Detector,
+    KnownBlob,
     MarkerObservation,
     SearchHint,
 )
@@ -102,6 +103,7 @@ from .search import (  # noqa: F401
     _requested,
     coarse_boxes,
     coarse_hsv,
+    drop_known,
     windowed_search,
 )
 from .shape import CENTRE_METHODS, circularity, contour_centre, lens_circularity  # noqa: F401
@@ -200,14 +202,17 @@ class ContourDetector(Detector):
         self.coarse = int(coarse) if coarse is not None else max(1, min(4, int(dmin / 6)))
         self._spec = {m.name: m for m in self.markers}
 
+    takes_known = True
+
     def detect(self, frame, hints: Mapping[str, SearchHint] | None = None,
-               markers: Sequence[str] | None = None) -> dict[str, MarkerObservation]:
+               markers: Sequence[str] | None = None,
+               known: Sequence[KnownBlob] = ()) -> dict[str, MarkerObservation]:
         cache = FrameCache(frame.image)
 
         def search(win, spec):
             h, w = win.shape
             if self.coarse > 1 and h * w > COARSE_MIN_PIXELS:
-                cands, why = self._coarse_to_fine(frame.image, cache, win, spec)
+                cands, why = self._coarse_to_fine(frame.image, cache, win, spec, known)
             else:
                 cands, why = self._measure(frame.image, cache, win, spec)
             return drop_out_of_view(cands, why, self.camera)
@@ -223,13 +228,18 @@ class ContourDetector(Detector):
             grow=self.grow, open_px=self.open_px, close_px=self.close_px, image=image,
             interior_edges=win.interior_edges(self.image_size), camera=self.camera)
 
-    def _coarse_to_fine(self, image, cache, win: Window, spec) -> tuple[list[Candidate], str]:
-        """Large windows: find colour blobs on a subsampled copy, measure each at full scale."""
+    def _coarse_to_fine(self, image, cache, win: Window, spec, known=()
+                        ) -> tuple[list[Candidate], str]:
+        """Large windows: find colour blobs on a subsampled copy, measure each at full scale
+        (but those on a `known` blob)."""
         small = cache.coarse(win, self.coarse)
         boxes, why = coarse_boxes(small, spec.hsv_ranges, self.coarse, self.diameter_px,
                                   self.min_area)
         if not boxes:
             return [], why
+        boxes, hit = drop_known(boxes, win.offset, known)
+        # A known blob is a candidate at its known place, unmeasured, ranked last.
+        last = [Candidate(k.uv.copy(), k.radius, np.pi * k.radius ** 2, 1.0, 0.0) for k in hit]
         cands: list[Candidate] = []
         reasons = []
         dmax = self.diameter_px[1]
@@ -245,8 +255,8 @@ class ContourDetector(Detector):
             cands.extend(got)
             if r:
                 reasons.append(r)
-        if cands:
-            return sorted(cands, key=lambda c: -c.score), ""
+        if cands or last:
+            return sorted(cands, key=lambda c: -c.score) + last, ""
         rank = {NO_COLOUR: 0, REJECTED_SIZE: 1, REJECTED_SHAPE: 2}
         reasons.sort(key=lambda r: -rank.get(r.split(":", 1)[0], 0))
         return [], reasons[0]

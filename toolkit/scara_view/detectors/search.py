@@ -3,10 +3,13 @@
 `windowed_search` runs a detector's measurement once per (window, colour);
 `coarse_boxes` finds colour blobs on every ``step``-th pixel of a large window
 (the whole frame, at acquisition) so that each is measured at full resolution
-only around itself; `FrameCache` keeps one frame's conversions for its windows.
+only around itself (`drop_known` leaves out those the caller knows);
+`FrameCache` keeps one frame's conversions for its windows.
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import cv2
 import numpy as np
@@ -15,6 +18,7 @@ from .base import (
     NO_COLOUR,
     REJECTED_SIZE,
     Detector,
+    KnownBlob,
     MarkerObservation,
 )
 from .colour import Window, hsv_mask, search_window, to_hsv
@@ -91,6 +95,25 @@ def coarse_boxes(hsv_small: np.ndarray, hsv_ranges, step: int, diameter_px, min_
         return [], (f"{REJECTED_SIZE}: only speckle ({n_raw * step * step} px) passed the "
                     f"HSV test, no blob of {min_area:.0f} px^2")
     return boxes, ""
+
+
+def drop_known(boxes, origin, known: Sequence[KnownBlob] = ()):
+    """Split boxes (window pixels, `coarse_boxes`) into those to measure and the `known`
+    blobs that some box's centre lies on (each known blob once).
+
+    `origin` is the window's top-left raw pixel.
+    """
+    if not known or not boxes:
+        return list(boxes), []
+    kept, hit = [], []
+    for b in boxes:
+        uv = (origin[0] + 0.5 * (b[0] + b[2]), origin[1] + 0.5 * (b[1] + b[3]))
+        on = [k for k in known if k.covers(uv)]
+        if on:
+            hit.extend(k for k in on if all(k is not h for h in hit))
+        else:
+            kept.append(b)
+    return kept, hit
 
 
 def windowed_search(det: Detector, hints, markers, search, observe) -> dict[str, MarkerObservation]:

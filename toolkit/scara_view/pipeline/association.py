@@ -32,6 +32,8 @@ from ..geometry.camera import CameraModel
 from ..geometry.plane import PlaneHomography
 
 REJECTED_GEOMETRY = "rejected-geometry"
+#: The miss of a marker whose only candidates another marker has taken.
+ONLY_ANOTHER_MARKERS = f"{REJECTED_GEOMETRY}: the only candidates seen belong to another marker"
 
 
 @dataclass(frozen=True)
@@ -115,8 +117,7 @@ def choose(obs: MarkerObservation, world: np.ndarray | None, constraint: Constra
     if not np.isfinite(cost).any():
         n = int(len(cands) if exclude is None else (~exclude).sum())
         if n == 0:
-            return obs if not obs.found else MarkerObservation.miss(
-                obs.marker, f"{REJECTED_GEOMETRY}: the only candidates seen belong to another marker")
+            return obs if not obs.found else MarkerObservation.miss(obs.marker, ONLY_ANOTHER_MARKERS)
         detail = f"{n} candidate(s), none at the right distance"
         if misfit is not None and np.isfinite(misfit):
             detail += f" (closest off by {misfit:.0f} mm, allowed {constraint.tol:.0f} mm"

@@ -22,6 +22,7 @@ from ..detectors.base import (
     FRAME_UNREADABLE,
     NO_CALIBRATION,
     OUTSIDE_VIEW,
+    KnownBlob,
     MarkerObservation,
     SearchHint,
 )
@@ -32,7 +33,14 @@ from ..geometry.plane import PlaneHomography
 from ..session.frames import Frame
 from ..session.manifest import Manifest
 from ..trackers.base import LOST, MEASURED, PREDICTED, TrackerContext
-from .association import REJECTED_GEOMETRY, Constraint, best_pair, candidate_costs, candidates_world, choose
+from .association import (
+    REJECTED_GEOMETRY,
+    Constraint,
+    best_pair,
+    candidate_costs,
+    candidates_world,
+    choose,
+)
 from .estimate import NONE, FrameEstimate, MarkerEstimate, combined_status
 from .spec import PipelineSpec
 
@@ -136,6 +144,7 @@ class Pipeline:
             raise ValueError(f"pipeline {spec.name!r}: tracker {spec.tracker!r}: {e}") from None
         self._base_sum = np.zeros(2)  # world mm when calibrated, else pixels
         self._base_n = 0
+        self._base_radius: list[float] = []  # the base's apparent radius (px), per detection
         self._last_status: dict[str, str] = {}
         # Search windows are at least a few marker sizes and at most half the frame.
         w, h = self.image_size
@@ -209,7 +218,9 @@ class Pipeline:
             if not retry:
                 break
             searched.update(retry)
-            again = self.detector.detect(frame, None, retry)
+            known = self._known_blobs(need_base)
+            again = (self.detector.detect(frame, None, retry, known=known) if known
+                     else self.detector.detect(frame, None, retry))
             for m in retry:
                 if again[m].found or again[m].candidates.size:
                     raw[m] = again[m]
@@ -228,6 +239,8 @@ class Pipeline:
                 self._base_sum += (self.plane.pixel_to_world(self.camera, b.uv)
                                    if self._calibrated else b.uv)
                 self._base_n += 1
+                if np.isfinite(b.radius_px):
+                    self._base_radius.append(float(b.radius_px))
         for m in self.tracked:
             p = prior.get(m)
             if (not obs[m].found and not obs[m].candidates.size and p is not None
@@ -238,6 +251,21 @@ class Pipeline:
                     m, f"{OUTSIDE_VIEW}: predicted beyond the lens's reach", **obs[m].extra)
         post = self.tracker.update({m: obs[m] for m in self.tracked})
         return self._finish(frame, prior, obs, post)
+
+    def _known_blobs(self, need_base: bool) -> list[KnownBlob]:
+        """The locked base's blob, for a whole-frame search that need not measure it again.
+
+        Only for a fixed base that is no longer searched, with a calibration (its
+        pixel comes from its world position) and a detector that takes ``known``:
+        the elbow's association turns away any candidate this close to the base.
+        """
+        if (need_base or self.spec.base != "fixed" or not self._calibrated
+                or not getattr(self.detector, "takes_known", False) or not self._base_radius):
+            return []
+        uv = np.asarray(self._base_pixel(), dtype=np.float64)
+        if not np.all(np.isfinite(uv)):
+            return []
+        return [KnownBlob(self.roles["base"], uv, float(np.median(self._base_radius)))]
 
     def _associate(self, obs, prior):
         names = self.roles
