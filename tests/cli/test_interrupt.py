@@ -1,6 +1,7 @@
 """Ctrl-C and SIGTERM during `scara-view replay`: stop at a frame, keep everything done, say so."""
 
 import csv
+import os
 import shutil
 import signal
 import subprocess
@@ -12,7 +13,7 @@ import pytest
 from rerun.chunk import RrdReader
 
 DEMO = Path(__file__).resolve().parents[2] / "sessions" / "demo"
-N = 240  # the demo's 40 frames, six times over: a few seconds of replay
+N = 1200  # the demo's 40 frames, 30 times over: ten seconds of replay or more, never the whole
 
 
 @pytest.fixture(scope="module")
@@ -23,8 +24,29 @@ def long_session(tmp_path_factory):
     (root / "frames").mkdir()
     demo = sorted((DEMO / "frames").iterdir())
     for i in range(N):
-        shutil.copyfile(demo[i % len(demo)], root / "frames" / f"frame_{i:04d}.jpg")
+        src, dst = demo[i % len(demo)], root / "frames" / f"frame_{i:04d}.jpg"
+        try:
+            os.link(src, dst)
+        except OSError:  # another file system
+            shutil.copyfile(src, dst)
     return root
+
+
+def _flushed_rows(part_export: Path) -> int:
+    """Rows the replay has flushed to its partial export (the first flush is 2 s in)."""
+    try:
+        return max(0, len(part_export.read_text().splitlines()) - 1)
+    except OSError:
+        return 0
+
+
+def _wait_for_rows(proc, part_export: Path, limit_s: float = 90) -> None:
+    """Until the replay has flushed some rows: it has processed frames and is still going."""
+    deadline = time.monotonic() + limit_s
+    while _flushed_rows(part_export) == 0 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert proc.poll() is None, "the replay ended before it could be interrupted"
+    assert _flushed_rows(part_export) > 0, "no frame processed in time"
 
 
 def _frames_in(rrd: Path) -> set[int]:
@@ -43,11 +65,7 @@ def test_an_interrupted_replay_keeps_every_processed_frame(long_session, tmp_pat
                              "--save", str(rrd), "--undistort-every", "0"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     partial = tmp_path / "e.csv.partial"  # opened once the signal handlers are in place
-    deadline = time.monotonic() + 60
-    while not partial.exists() and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.02)
-    time.sleep(0.3)  # let some frames go by
-    assert proc.poll() is None, "the replay ended before it could be interrupted"
+    _wait_for_rows(proc, partial)
     proc.send_signal(sig)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == status, err
@@ -71,17 +89,7 @@ def test_a_killed_replay_leaves_readable_partial_files_and_nothing_under_the_fin
     proc = subprocess.Popen([str(exe), "replay", str(long_session), "--export", str(export),
                              "--save", str(rrd), "--undistort-every", "0"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 90
-
-    def flushed_rows() -> int:
-        try:
-            return max(0, len(part_export.read_text().splitlines()) - 1)
-        except OSError:
-            return 0
-
-    while flushed_rows() == 0 and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.05)  # rows reach the file at the first flush (2 s in)
-    assert proc.poll() is None, "the replay ended before it could be killed"
+    _wait_for_rows(proc, part_export)
     proc.kill()  # SIGKILL: no handler runs
     proc.wait(30)
     assert not export.exists() and not rrd.exists()
