@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from scara_view.detectors import blob
-from scara_view.detectors.base import SearchHint
+from scara_view.detectors.base import KnownBlob, SearchHint
 from scara_view.detectors.blob import (
     ACQUIRE_RADIUS_PX,
     BlobDetector,
@@ -207,7 +207,7 @@ def test_a_blob_inside_a_measured_marker_is_not_measured_again(markers, monkeypa
 
 
 def test_a_large_tracked_window_is_measured_coarse_to_fine(markers, monkeypatch):
-    # A tracked window over 400x400 px (but under TRACK_MAX_FRACTION of the frame) is
+    # A tracked window over 200x200 px (but under TRACK_MAX_FRACTION of the frame) is
     # thresholded on every 4th pixel and measured only around its colour blobs, as the
     # contour detector does: the same candidates as the whole window at full resolution.
     size = (1280, 960)
@@ -252,3 +252,27 @@ def test_a_blob_within_a_window_measured_already_is_not_measured_again(markers, 
     assert np.hypot(*(second[:2] - sphere.uv)) > sphere.radius  # outside the marker
     assert len(measured) == 1
     assert len(o.candidates) == 1 and np.hypot(*(o.uv - sphere.uv)) < 0.3
+
+
+def test_a_known_blob_is_a_candidate_at_its_known_place_unmeasured(markers, monkeypatch):
+    # `known` (a locked base): its blob is not measured but reported where the caller
+    # knows it, ranked last; the other blobs are measured as without it.
+    frame = as_frame(render_frame(SIZE, SPHERES[:2], jpeg_quality=90))
+    base = KnownBlob("base", np.array([150.0, 240.0]), 20.0)
+    plain = detector(markers).detect(frame, markers=["elbow"])["elbow"]
+    measured = []
+    real = blob.find_candidates
+    monkeypatch.setattr(blob, "find_candidates",
+                        lambda *a, **k: measured.append(1) or real(*a, **k))
+    told = detector(markers).detect(frame, markers=["elbow"], known=[base])["elbow"]
+    assert len(measured) == 1  # the other sphere only
+    assert len(plain.candidates) == len(told.candidates) == 2
+    np.testing.assert_allclose(told.candidates[-1], base.uv)  # as given, not measured
+    other = np.argmax(plain.candidates[:, 0])  # the sphere at u = 470
+    np.testing.assert_allclose(told.candidates[0], plain.candidates[other], atol=1e-9)
+    assert told.extra["candidate_radii"][-1] == 20.0
+    # Only the known blob in view: it is still the (only) candidate.
+    alone = as_frame(render_frame(SIZE, SPHERES[:1]))
+    got = detector(markers).detect(alone, markers=["elbow"], known=[base])["elbow"]
+    assert got.found and np.allclose(got.candidates, [base.uv])
+    assert BlobDetector.takes_known

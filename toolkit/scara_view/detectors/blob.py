@@ -19,10 +19,10 @@ The scale space is the expensive step, and it is only needed to *acquire* a
 marker. Once a tracker has locked on, its hint window is small (at most
 `TRACK_MAX_FRACTION` of the frame; the pipeline's windows after lock are under
 8 %): that window is measured directly with step 3, as the contour detector
-does (coarse-to-fine when it is over 400x400 px: colour blobs found on every
-``coarse``-th pixel, each measured at full resolution around itself), and
-the blob search runs only on large windows (the whole frame at acquisition,
-a coasting tracker's wide one).
+does (coarse-to-fine when it is over 200x200 px, `search.COARSE_MIN_PIXELS`:
+colour blobs found on every ``coarse``-th pixel, each measured at full
+resolution around itself), and the blob search runs only on large windows
+(the whole frame at acquisition, a coasting tracker's wide one).
 
 The scale space only has to *find* a marker, since step 3 measures it at full
 resolution, so it runs as coarse as the smallest marker allows: by default
@@ -55,7 +55,15 @@ import cv2
 import numpy as np
 from skimage.feature import blob_dog, blob_doh, blob_log
 
-from .base import NO_COLOUR, REJECTED_SHAPE, REJECTED_SIZE, Detector, MarkerObservation, SearchHint
+from .base import (
+    NO_COLOUR,
+    REJECTED_SHAPE,
+    REJECTED_SIZE,
+    Detector,
+    KnownBlob,
+    MarkerObservation,
+    SearchHint,
+)
 from .colour import NEGLIGIBLE, ColourModel, Window, search_window, to_hsv
 from .contour import (
     Candidate,
@@ -180,7 +188,7 @@ class BlobDetector(Detector):
     centre : {'limb', 'circle', 'centroid', 'ellipse', 'enclosing'}
         Sub-pixel centre method of the refinement, as the contour detector's.
     coarse : int, optional
-        A tracked window larger than 400x400 px is thresholded on every
+        A tracked window larger than 200x200 px is thresholded on every
         ``coarse``-th pixel first and each colour blob in it measured at full
         resolution, as the contour detector does; default ``d_min / 6`` (at
         most 4); 1 measures the whole window at full resolution.
@@ -227,18 +235,24 @@ class BlobDetector(Detector):
             self._frame = FrameState(frame)
         return self._frame
 
+    takes_known = True
+
     def detect(self, frame, hints: Mapping[str, SearchHint] | None = None,
-               markers: Sequence[str] | None = None) -> dict[str, MarkerObservation]:
+               markers: Sequence[str] | None = None,
+               known: Sequence[KnownBlob] = ()) -> dict[str, MarkerObservation]:
+        """See `Detector.detect`; a scale-space blob on a `known` blob is not measured,
+        the known blob is a candidate at its known place instead, ranked last."""
         state = self.frame_state(frame)
+        told = tuple((k.name, float(k.uv[0]), float(k.uv[1]), float(k.radius)) for k in known)
 
         def search(win, spec):
-            key = (win.x0, win.y0, win.x1, win.y1, spec.hsv_array().tobytes())
+            key = (win.x0, win.y0, win.x1, win.y1, spec.hsv_array().tobytes(), told)
             if key not in state.results:
                 w, h = self.image_size
                 if win.shape[0] * win.shape[1] <= TRACK_MAX_FRACTION * w * h:
                     got = self._track(frame.image, state.cache, win, spec)
                 else:
-                    got = self._search(frame.image, state, win, spec.name)
+                    got = self._search(frame.image, state, win, spec.name, known)
                 state.results[key] = got
             return state.results[key]
 
@@ -249,7 +263,7 @@ class BlobDetector(Detector):
 
     def _track(self, image, cache, win: Window, spec):
         """A small window (a locked marker's): the full-scale measurement alone, no scale
-        space; coarse-to-fine when it is larger than 400x400 px, as the contour detector's."""
+        space; coarse-to-fine when it is larger than 200x200 px, as the contour detector's."""
         if self.coarse > 1 and win.shape[0] * win.shape[1] > COARSE_MIN_PIXELS:
             got, why = coarse_to_fine(cache, win, spec.hsv_ranges, self.coarse, self.diameter_px,
                                       self.min_area,
@@ -316,7 +330,7 @@ class BlobDetector(Detector):
             reduced[key] = (to_hsv(small), sx, sy)
         return reduced[key]
 
-    def _search(self, image, state: FrameState, win: Window, name):
+    def _search(self, image, state: FrameState, win: Window, name, known=()):
         """The scale space on a large window, each blob measured at full resolution."""
         spec = self._spec[name]
         hsv_small, sx, sy = self._reduced(image, win, state.reduced)
@@ -345,10 +359,14 @@ class BlobDetector(Detector):
             return [], why, blobs
         cands: list[Candidate] = []
         reasons = []
-        h, w = image.shape[:2]
+        hit: list[KnownBlob] = []
         # Largest first: a smaller blob inside a marker measured already (the scale space's
         # second peak on a shaded sphere) is that marker, and is not measured again.
         for u, v, r in blobs[np.argsort(-blobs[:, 2], kind="stable")]:
+            on = [k for k in known if k.covers((u, v))]
+            if on:
+                hit.extend(k for k in on if all(k is not o for o in hit))
+                continue
             if any(np.hypot(u - c.uv[0], v - c.uv[1]) < c.radius for c in cands):
                 continue
             got, why = self._refine(image, state, spec, u, v, max(2.0 * r, dmin))
@@ -357,8 +375,9 @@ class BlobDetector(Detector):
             cands.extend(got)
             if why:
                 reasons.append(why)
-        cands = _dedupe(cands)
-        cands, why = drop_out_of_view(cands, "", self.camera)
+        # A known blob is a candidate at its known place, unmeasured, ranked last.
+        last = [Candidate(k.uv.copy(), k.radius, np.pi * k.radius ** 2, 1.0, 0.0) for k in hit]
+        cands, why = drop_out_of_view(_dedupe(cands) + last, "", self.camera)
         if cands:
             return cands, "", blobs
         if why:

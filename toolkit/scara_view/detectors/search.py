@@ -3,11 +3,13 @@
 `windowed_search` runs a detector's measurement once per (window, colour);
 `coarse_boxes` finds colour blobs on every ``step``-th pixel of a large window
 (the whole frame, at acquisition) so that each is measured at full resolution
-only around itself (`coarse_to_fine`); `FrameCache` keeps one frame's
-conversions for its windows.
+only around itself (`coarse_to_fine`; `drop_known` leaves out those the
+caller knows); `FrameCache` keeps one frame's conversions for its windows.
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import cv2
 import numpy as np
@@ -17,6 +19,7 @@ from .base import (
     REJECTED_SHAPE,
     REJECTED_SIZE,
     Detector,
+    KnownBlob,
     MarkerObservation,
 )
 from .colour import Window, hsv_mask, search_window, to_hsv
@@ -50,7 +53,10 @@ class FrameCache:
         return self._hsv[key]
 
 
-COARSE_MIN_PIXELS = 400 * 400  # windows larger than this are searched coarse-to-fine
+#: Windows larger than this (pixels) are searched coarse-to-fine: the whole frame at acquisition,
+#: and a tracked marker's window at 1920x1440 (up to ~380 px square), where the colour conversion,
+#: mask and morphology of the whole window cost as much as the marker's measurement.
+COARSE_MIN_PIXELS = 200 * 200
 
 
 def coarse_hsv(bgr: np.ndarray, step: int) -> np.ndarray:
@@ -137,6 +143,25 @@ def coarse_to_fine(cache: FrameCache, win: Window, hsv_ranges, step: int, diamet
     rank = {NO_COLOUR: 0, REJECTED_SIZE: 1, REJECTED_SHAPE: 2}
     reasons.sort(key=lambda r: -rank.get(r.split(":", 1)[0], 0))
     return [], reasons[0]
+
+
+def drop_known(boxes, origin, known: Sequence[KnownBlob] = ()):
+    """Split boxes (window pixels, `coarse_boxes`) into those to measure and the `known`
+    blobs that some box's centre lies on (each known blob once).
+
+    `origin` is the window's top-left raw pixel.
+    """
+    if not known or not boxes:
+        return list(boxes), []
+    kept, hit = [], []
+    for b in boxes:
+        uv = (origin[0] + 0.5 * (b[0] + b[2]), origin[1] + 0.5 * (b[1] + b[3]))
+        on = [k for k in known if k.covers(uv)]
+        if on:
+            hit.extend(k for k in on if all(k is not h for h in hit))
+        else:
+            kept.append(b)
+    return kept, hit
 
 
 def windowed_search(det: Detector, hints, markers, search, observe) -> dict[str, MarkerObservation]:
