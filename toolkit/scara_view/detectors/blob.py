@@ -64,6 +64,7 @@ from .base import (
     MarkerObservation,
     SearchHint,
 )
+from .candidates import known_candidate
 from .colour import NEGLIGIBLE, ColourModel, Window, search_window, to_hsv
 from .contour import (
     Candidate,
@@ -376,7 +377,7 @@ class BlobDetector(Detector):
             if why:
                 reasons.append(why)
         # A known blob is a candidate at its known place, unmeasured, ranked last.
-        last = [Candidate(k.uv.copy(), k.radius, np.pi * k.radius ** 2, 1.0, 0.0) for k in hit]
+        last = [known_candidate(k) for k in hit]
         cands, why = drop_out_of_view(_dedupe(cands) + last, "", self.camera)
         if cands:
             return cands, "", blobs

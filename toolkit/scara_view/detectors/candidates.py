@@ -26,6 +26,12 @@ from .silhouette import pixel_rays, rough_cone
 from .smear import edge_is_smeared, motion_smear, refine_blurred
 
 RUN_ON_RETRY = (0.9, 0.6)
+
+#: A blob is regrown (`_grow_blob`) in its bounding box widened by this share of its size
+#: (at least 3 px) on each side.
+GROW_PAD = 0.35
+
+
 @dataclass
 class Candidate:
     """A blob that passed the colour test, measured."""
@@ -35,6 +41,13 @@ class Candidate:
     area: float
     circularity: float
     score: float
+
+
+def known_candidate(blob) -> Candidate:
+    """A `base.KnownBlob` as a candidate: at its known place and radius, unmeasured, with
+    score 0 (ranked after every measured one)."""
+    return Candidate(np.asarray(blob.uv, dtype=np.float64).copy(), float(blob.radius),
+                     float(np.pi * blob.radius ** 2), 1.0, 0.0)
 
 
 def clean_mask(mask: np.ndarray, open_px: int = 3, close_px: int = 5) -> np.ndarray:
@@ -59,7 +72,7 @@ def _grow_blob(hsv: np.ndarray, contour: np.ndarray, hsv_ranges, grow, open_px, 
     surface of the marker's colour (a green carpet, a circuit board, a leaf).
     """
     x, y, w, h = cv2.boundingRect(contour)
-    pad = int(max(3, 0.35 * max(w, h)))
+    pad = int(max(3, GROW_PAD * max(w, h)))
     H, W = hsv.shape[:2]
     x0, y0 = max(0, x - pad), max(0, y - pad)
     x1, y1 = min(W, x + w + pad), min(H, y + h + pad)

@@ -78,9 +78,6 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from .base import (
-    NO_COLOUR,
-    REJECTED_SHAPE,
-    REJECTED_SIZE,
     Detector,
     KnownBlob,
     MarkerObservation,
@@ -103,6 +100,7 @@ from .search import (  # noqa: F401
     _requested,
     coarse_boxes,
     coarse_hsv,
+    coarse_to_fine,
     drop_known,
     windowed_search,
 )
@@ -230,36 +228,11 @@ class ContourDetector(Detector):
 
     def _coarse_to_fine(self, image, cache, win: Window, spec, known=()
                         ) -> tuple[list[Candidate], str]:
-        """Large windows: find colour blobs on a subsampled copy, measure each at full scale
-        (but those on a `known` blob)."""
-        small = cache.coarse(win, self.coarse)
-        boxes, why = coarse_boxes(small, spec.hsv_ranges, self.coarse, self.diameter_px,
-                                  self.min_area)
-        if not boxes:
-            return [], why
-        boxes, hit = drop_known(boxes, win.offset, known)
-        # A known blob is a candidate at its known place, unmeasured, ranked last.
-        last = [Candidate(k.uv.copy(), k.radius, np.pi * k.radius ** 2, 1.0, 0.0) for k in hit]
-        cands: list[Candidate] = []
-        reasons = []
-        dmax = self.diameter_px[1]
-        for x0, y0, x1, y1 in boxes:
-            pad = 4 + int(0.25 * max(x1 - x0, y1 - y0))
-            sub = Window(max(win.x0, win.x0 + x0 - pad), max(win.y0, win.y0 + y0 - pad),
-                         min(win.x1, win.x0 + x1 + pad), min(win.y1, win.y0 + y1 + pad))
-            if max(sub.shape) > 3 * dmax:
-                reasons.append(f"{REJECTED_SIZE}: a blob {x1 - x0}x{y1 - y0} px, larger than "
-                               f"{dmax:.0f} px")
-                continue
-            got, r = self._measure(image, cache, sub, spec)
-            cands.extend(got)
-            if r:
-                reasons.append(r)
-        if cands or last:
-            return sorted(cands, key=lambda c: -c.score) + last, ""
-        rank = {NO_COLOUR: 0, REJECTED_SIZE: 1, REJECTED_SHAPE: 2}
-        reasons.sort(key=lambda r: -rank.get(r.split(":", 1)[0], 0))
-        return [], reasons[0]
+        """Large windows: colour blobs found on a subsampled copy, each measured at full
+        scale (`search.coarse_to_fine`), but those on a `known` blob."""
+        return coarse_to_fine(cache, win, spec.hsv_ranges, self.coarse, self.diameter_px,
+                              self.min_area, lambda sub: self._measure(image, cache, sub, spec),
+                              known)
 
 
 #: The shallower regrowth tried when a blob runs on (a marker touching a darker thing of its hue).

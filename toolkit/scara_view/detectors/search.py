@@ -22,6 +22,7 @@ from .base import (
     KnownBlob,
     MarkerObservation,
 )
+from .candidates import GROW_PAD, known_candidate
 from .colour import Window, hsv_mask, search_window, to_hsv
 
 
@@ -99,9 +100,15 @@ def coarse_boxes(hsv_small: np.ndarray, hsv_ranges, step: int, diameter_px, min_
 
 
 def coarse_to_fine(cache: FrameCache, win: Window, hsv_ranges, step: int, diameter_px,
-                   min_area, measure) -> tuple[list, str]:
+                   min_area, measure, known: Sequence[KnownBlob] = ()) -> tuple[list, str]:
     """Measure a large window blob by blob: colour blobs found on every `step`-th pixel
     (`coarse_boxes`), each measured at full resolution in a window around it.
+
+    That window holds the blob's regrowth box (`candidates.GROW_PAD`) whole, so a
+    blob is judged as in a whole-frame measurement: one whose regrowth runs on
+    into a touching thing of its colour is regrown less, not cut at the window's
+    edge. A blob on a `known` one is not measured: it is a candidate at the
+    known place, ranked last.
 
     Parameters
     ----------
@@ -113,6 +120,8 @@ def coarse_to_fine(cache: FrameCache, win: Window, hsv_ranges, step: int, diamet
         As `coarse_boxes` takes them.
     measure : callable
         ``measure(sub_window) -> (candidates, reason)``, the full-resolution measurement.
+    known : sequence of KnownBlob
+        Blobs the caller has located (`drop_known`).
 
     Returns
     -------
@@ -123,23 +132,27 @@ def coarse_to_fine(cache: FrameCache, win: Window, hsv_ranges, step: int, diamet
     boxes, why = coarse_boxes(cache.coarse(win, step), hsv_ranges, step, diameter_px, min_area)
     if not boxes:
         return [], why
+    boxes, hit = drop_known(boxes, win.offset, known)
+    last = [known_candidate(k) for k in hit]
     cands: list = []
     reasons = []
     dmax = diameter_px[1]
     for x0, y0, x1, y1 in boxes:
-        pad = 4 + int(0.25 * max(x1 - x0, y1 - y0))
-        sub = Window(max(win.x0, win.x0 + x0 - pad), max(win.y0, win.y0 + y0 - pad),
-                     min(win.x1, win.x0 + x1 + pad), min(win.y1, win.y0 + y1 + pad))
-        if max(sub.shape) > 3 * dmax:
+        size = max(x1 - x0, y1 - y0)
+        if size > 2 * dmax:
             reasons.append(f"{REJECTED_SIZE}: a blob {x1 - x0}x{y1 - y0} px, larger than "
                            f"{dmax:.0f} px")
             continue
+        # The box is within `step` px of the blob; the regrowth reaches GROW_PAD beyond it.
+        pad = step + 2 + int(np.ceil(GROW_PAD * (size + step)))
+        sub = Window(max(win.x0, win.x0 + x0 - pad), max(win.y0, win.y0 + y0 - pad),
+                     min(win.x1, win.x0 + x1 + pad), min(win.y1, win.y0 + y1 + pad))
         got, r = measure(sub)
         cands.extend(got)
         if r:
             reasons.append(r)
-    if cands:
-        return sorted(cands, key=lambda c: -c.score), ""
+    if cands or last:
+        return sorted(cands, key=lambda c: -c.score) + last, ""
     rank = {NO_COLOUR: 0, REJECTED_SIZE: 1, REJECTED_SHAPE: 2}
     reasons.sort(key=lambda r: -rank.get(r.split(":", 1)[0], 0))
     return [], reasons[0]
