@@ -19,6 +19,7 @@ import numpy as np
 from ..session.session import Session
 from .columns import FloatPairs, Words
 from .estimate import FrameEstimate
+from .heap import keep_freed_frames
 from .run import Pipeline
 from .spec import PipelineSpec
 
@@ -143,6 +144,15 @@ def prefetch(frames: Iterator, depth: int = 2) -> Iterator:
         t.join(timeout=5)
 
 
+def frame_bytes(session: Session) -> int:
+    """Bytes of one decoded frame of the session (0 when no frame decodes)."""
+    try:
+        w, h = session.image_size
+    except Exception:  # no readable frame: the replay reports each
+        return 0
+    return int(w) * int(h) * 3
+
+
 def build_pipelines(session: Session, specs: Sequence[PipelineSpec], **kwargs) -> list[Pipeline]:
     """Instantiate pipelines for a session (calibration and annotations from the session)."""
     ann = session.annotations if any(s.detector == "annotations" for s in specs) else None
@@ -177,6 +187,8 @@ def replay(session: Session, pipelines: Sequence[Pipeline], *, start: int = 0,
         ``session.encoder_angles()`` (the offsets the manifest declares).
     """
     traces = [PipelineTrace(p.spec.name, p.spec.key) for p in pipelines]
+    if DECODE_AHEAD:  # frames decoded on one thread and freed on another: reuse their memory
+        keep_freed_frames(frame_bytes(session))
     enc_all = session.encoder_angles() if encoder_angles is None else encoder_angles
     encoder_rows = array("d")  # 16 bytes a frame
     skipped = []
