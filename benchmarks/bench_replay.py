@@ -7,7 +7,10 @@ decode rate is what to compare across machines. The decode and every
 configuration are measured in turn, `--repeat` rounds, and the best of each is
 kept, so that a burst of load from another process hits all of them alike; the
 load average is printed before and after (on a shared machine the ratios drop:
-the replay needs the second core that bare decoding does not). The targets:
+the replay needs the second core that bare decoding does not). "Same round"
+divides each replay's rate by the decode rate measured just before it: the
+median over the rounds, which a slow phase of a shared host (which slows
+both) moves less than the best-of figures. The targets:
 the default pipeline with its default logging at no less than 0.8x of bare
 JPEG decoding (`cv2.imdecode` of the file's bytes), `blob` at 0.5x. The last
 column, CPU time per frame summed over the threads, is the work itself and
@@ -92,17 +95,24 @@ def main():
     def better(old, new):
         return (max(old[0], new[0]), min(old[1], new[1]))
 
+    shares = {c: [] for c in configs}  # each round's rate over that round's decode rate
     with tempfile.TemporaryDirectory() as d:
         for _ in range(a.repeat):
-            decode = better(decode, bare_decode(session))
+            this = bare_decode(session)
+            decode = better(decode, this)
             for c in configs:
-                best[c] = better(best[c], run(session, c[0], c[1], Path(d)))
+                got = run(session, c[0], c[1], Path(d))
+                best[c] = better(best[c], got)
+                shares[c].append(got[0] / this[0])
     print("load average after: {:.1f} {:.1f} {:.1f}".format(*os.getloadavg()))
-    print("\n| what | frames/s | share of decode rate | CPU ms/frame |\n|---|---|---|---|")
-    print(f"| bare JPEG decode | {decode[0]:.1f} | 100 % | {decode[1]:.1f} |")
+    print("\n| what | frames/s | share of decode rate | same round, median (range) | CPU ms/frame |"
+          "\n|---|---|---|---|---|")
+    print(f"| bare JPEG decode | {decode[0]:.1f} | 100 % | | {decode[1]:.1f} |")
     for (text, log), (fps, cpu) in best.items():
         what = f"{text}, {'with' if log else 'no'} logging"
-        print(f"| {what} | {fps:.1f} | {100 * fps / decode[0]:.0f} % | {cpu:.1f} |", flush=True)
+        r = 100 * np.array(shares[(text, log)])
+        print(f"| {what} | {fps:.1f} | {100 * fps / decode[0]:.0f} % | {np.median(r):.0f} % "
+              f"({r.min():.0f}-{r.max():.0f}) | {cpu:.1f} |", flush=True)
 
 
 if __name__ == "__main__":
