@@ -185,21 +185,29 @@ def test_one_frames_searches_are_reused_with_the_same_result(markers, scene, mon
     assert len(calls) == 2 * n
 
 
+def _with_a_second_peak(monkeypatch, scale, shift) -> list:
+    """Make the scale space report, beside its first blob, a second one at
+    ``first * scale + shift`` (``(u, v, r)``); return the list that counts the
+    full-resolution measurements."""
+    real_blobs, real_measure = blob.find_blobs, blob.find_candidates
+
+    def with_second(lik, *a, **k):
+        b = real_blobs(lik, *a, **k)
+        return np.vstack([b, b[:1] * scale + shift]) if len(b) else b
+
+    measured: list = []
+    monkeypatch.setattr(blob, "find_blobs", with_second)
+    monkeypatch.setattr(blob, "find_candidates",
+                        lambda *a, **k: measured.append(1) or real_measure(*a, **k))
+    return measured
+
+
 def test_a_blob_inside_a_measured_marker_is_not_measured_again(markers, monkeypatch):
     # On a large shaded sphere the scale space may peak twice (its lit and its shaded
     # side): the larger blob is measured first, the smaller one inside it is that marker.
     sphere = Sphere((300.4, 240.6), 30, GREEN_BGR)
     frame = as_frame(render_frame(SIZE, [sphere]))
-    real_blobs, real_measure = blob.find_blobs, blob.find_candidates
-
-    def two_peaks(lik, *a, **k):
-        b = real_blobs(lik, *a, **k)
-        return np.vstack([b, b[:1] * (1, 1, 0.3) + (4, 3, 0)]) if len(b) else b
-
-    measured = []
-    monkeypatch.setattr(blob, "find_blobs", two_peaks)
-    monkeypatch.setattr(blob, "find_candidates",
-                        lambda *a, **k: measured.append(1) or real_measure(*a, **k))
+    measured = _with_a_second_peak(monkeypatch, (1, 1, 0.3), (4, 3, 0))
     o = detector(markers).detect(frame, None, ["elbow"])["elbow"]
     assert len(o.extra["blobs"]) == 2
     assert len(measured) == 1
@@ -237,16 +245,7 @@ def test_a_blob_within_a_window_measured_already_is_not_measured_again(markers, 
     # window: that window's measurement saw everything there, so it answers for both.
     sphere = Sphere((300.4, 240.6), 30, GREEN_BGR)
     frame = as_frame(render_frame(SIZE, [sphere]))
-    real_blobs, real_measure = blob.find_blobs, blob.find_candidates
-
-    def beside(lik, *a, **k):
-        b = real_blobs(lik, *a, **k)
-        return np.vstack([b, b[:1] * (1, 1, 0.1) + (10, 0, 0)]) if len(b) else b
-
-    measured = []
-    monkeypatch.setattr(blob, "find_blobs", beside)
-    monkeypatch.setattr(blob, "find_candidates",
-                        lambda *a, **k: measured.append(1) or real_measure(*a, **k))
+    measured = _with_a_second_peak(monkeypatch, (1, 1, 0.1), (10, 0, 0))
     o = detector(markers, scale=0.25).detect(frame, None, ["elbow"])["elbow"]
     second = o.extra["blobs"][1]
     assert np.hypot(*(second[:2] - sphere.uv)) > sphere.radius  # outside the marker
