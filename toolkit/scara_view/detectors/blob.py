@@ -74,7 +74,7 @@ from .contour import (
     observation,
     within_size,
 )
-from .search import COARSE_MIN_PIXELS, FrameCache, coarse_to_fine, windowed_search
+from .search import COARSE_MIN_PIXELS, FrameCache, coarse_to_fine, on_known, windowed_search
 from .sizes import detector_diameters, union
 
 METHODS = ("log", "dog", "doh")
@@ -196,6 +196,7 @@ class BlobDetector(Detector):
     """
 
     name = "blob"
+    takes_known = True
 
     def __init__(self, markers, image_size, camera=None, *, method: str = "log",
                  scale: float | None = None, threshold: float | None = None,
@@ -235,8 +236,6 @@ class BlobDetector(Detector):
         if self._frame is None or not self._frame.is_for(frame):
             self._frame = FrameState(frame)
         return self._frame
-
-    takes_known = True
 
     def detect(self, frame, hints: Mapping[str, SearchHint] | None = None,
                markers: Sequence[str] | None = None,
@@ -364,9 +363,7 @@ class BlobDetector(Detector):
         # Largest first: a smaller blob inside a marker measured already (the scale space's
         # second peak on a shaded sphere) is that marker, and is not measured again.
         for u, v, r in blobs[np.argsort(-blobs[:, 2], kind="stable")]:
-            on = [k for k in known if k.covers((u, v))]
-            if on:
-                hit.extend(k for k in on if all(k is not o for o in hit))
+            if on_known((u, v), known, hit):
                 continue
             if any(np.hypot(u - c.uv[0], v - c.uv[1]) < c.radius for c in cands):
                 continue

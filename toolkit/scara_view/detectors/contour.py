@@ -101,7 +101,6 @@ from .search import (  # noqa: F401
     coarse_boxes,
     coarse_hsv,
     coarse_to_fine,
-    drop_known,
     windowed_search,
 )
 from .shape import CENTRE_METHODS, circularity, contour_centre, lens_circularity  # noqa: F401
@@ -164,6 +163,7 @@ class ContourDetector(Detector):
     """
 
     name = "contour"
+    takes_known = True
 
     def __init__(self, markers, image_size, camera=None, *, diameter_px=None,
                  min_area: float | None = None, min_circularity: float = 0.7,
@@ -199,8 +199,6 @@ class ContourDetector(Detector):
         self.grow = None if grow is None else (float(grow[0]), float(grow[1]))
         self.coarse = int(coarse) if coarse is not None else max(1, min(4, int(dmin / 6)))
         self._spec = {m.name: m for m in self.markers}
-
-    takes_known = True
 
     def detect(self, frame, hints: Mapping[str, SearchHint] | None = None,
                markers: Sequence[str] | None = None,

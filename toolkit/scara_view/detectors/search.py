@@ -127,7 +127,8 @@ def coarse_to_fine(cache: FrameCache, win: Window, hsv_ranges, step: int, diamet
     -------
     The candidates (best first) and, when there are none, the miss reason
     (the most telling of the blobs': shape before size before colour).
-    A blob more than three largest markers across is not measured.
+    A blob whose coarse box is more than twice the largest marker across is not
+    measured.
     """
     boxes, why = coarse_boxes(cache.coarse(win, step), hsv_ranges, step, diameter_px, min_area)
     if not boxes:
@@ -169,12 +170,17 @@ def drop_known(boxes, origin, known: Sequence[KnownBlob] = ()):
     kept, hit = [], []
     for b in boxes:
         uv = (origin[0] + 0.5 * (b[0] + b[2]), origin[1] + 0.5 * (b[1] + b[3]))
-        on = [k for k in known if k.covers(uv)]
-        if on:
-            hit.extend(k for k in on if all(k is not h for h in hit))
-        else:
+        if not on_known(uv, known, hit):
             kept.append(b)
     return kept, hit
+
+
+def on_known(uv, known: Sequence[KnownBlob], hit: list) -> bool:
+    """Whether pixel `uv` lies on one of the `known` blobs; those it lies on are added to
+    `hit` (each once)."""
+    on = [k for k in known if k.covers(uv)]
+    hit.extend(k for k in on if all(k is not h for h in hit))
+    return bool(on)
 
 
 def windowed_search(det: Detector, hints, markers, search, observe) -> dict[str, MarkerObservation]:

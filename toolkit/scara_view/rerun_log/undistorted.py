@@ -45,8 +45,8 @@ def view_interpolation(image_size, size) -> int:
     Bilinear down to half the raw size, where its 2x2 taps average the four
     pixels a view pixel stands for; nearest below that (a 1920x1440 frame's
     640x480 view), where bilinear no longer averages them either and reads
-    twice the raw rows: the view's remap takes a quarter less CPU, which a
-    logged replay at that size needs (``benchmarks/bench_replay_parts.py``).
+    twice the raw rows: the view's remap takes about a quarter less CPU, which
+    a logged replay at that size needs (docs/performance.md).
     """
     return cv2.INTER_NEAREST if size[0] < 0.5 * image_size[0] else cv2.INTER_LINEAR
 
