@@ -22,6 +22,7 @@ from .estimate import FrameEstimate
 from .heap import keep_freed_frames
 from .run import Pipeline
 from .spec import PipelineSpec
+from .threads import KeptThreads
 
 
 @dataclass
@@ -100,13 +101,18 @@ _DONE = object()
 #: other processes use the second core, and two threads each only contend.
 DECODE_AHEAD = True
 
+#: The reader threads, kept between replays with the memory their frames were decoded into
+#: (`threads.KeptThreads`).
+READERS = KeptThreads("scara-view-frames")
+
 
 def prefetch(frames: Iterator, depth: int = 2) -> Iterator:
     """Read and decode frames in a background thread, at most `depth` ahead.
 
     JPEG decoding releases the GIL, so on two cores the next frame decodes
     while this one is processed. Memory stays bounded: `depth` frames.
-    An exception in the reader is raised in the consumer.
+    An exception in the reader is raised in the consumer. The reader runs on
+    one of `READERS`, which a later replay reuses.
     """
     q: queue.Queue = queue.Queue(maxsize=depth)
     stop = threading.Event()
@@ -129,8 +135,7 @@ def prefetch(frames: Iterator, depth: int = 2) -> Iterator:
         except BaseException as e:  # handed to the consumer
             put(e)
 
-    t = threading.Thread(target=reader, name="scara-view-frames", daemon=True)
-    t.start()
+    done = READERS.submit(reader)
     try:
         while True:
             item = q.get()
@@ -141,7 +146,7 @@ def prefetch(frames: Iterator, depth: int = 2) -> Iterator:
             yield item
     finally:
         stop.set()
-        t.join(timeout=5)
+        done.wait(timeout=5)
 
 
 def frame_bytes(session: Session) -> int:
