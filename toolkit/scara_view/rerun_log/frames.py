@@ -27,6 +27,7 @@ from ..session.frames import Frame
 from ..session.manifest import Manifest
 from . import paths
 from .columns import RowColumns
+from .images import encoded_image
 from .overlays import edge_pointer, ring, short_reason
 from .series import SeriesColumns
 from .style import (
@@ -250,7 +251,7 @@ class ReplayLogger:
                 rec.log(paths.UNDISTORTED_IMAGE, rr.Clear(recursive=False))
         if frame.ok and self.log_images:
             data = frame.encoded if frame.encoded is not None else encode_jpeg(frame.image)
-            rec.log(paths.CAMERA_IMAGE, rr.EncodedImage(contents=data, media_type="image/jpeg"))
+            rec.log(paths.CAMERA_IMAGE, encoded_image(data))
             if self.undistort_every and frame.index % self.undistort_every == 0:
                 self._undistorted.submit(frame.index, frame.t, frame.image)
                 self._log_undistorted_markers(estimates)

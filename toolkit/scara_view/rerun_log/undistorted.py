@@ -20,6 +20,7 @@ import rerun as rr
 
 from ..geometry.camera import CameraModel
 from . import paths
+from .images import encoded_image
 
 #: The default undistorted view is at most this many pixels wide: its remap reads the raw frame
 #: and its JPEG encode scales with its pixels, a third of a 1920x1440 replay's logging at half size.
@@ -105,8 +106,7 @@ class UndistortedView:
         self.rec.set_time("time", duration=float(t))
         try:
             und = self.camera.undistort_image(image, self.size, interpolation=self.interpolation)
-            self.rec.log(paths.UNDISTORTED_IMAGE,
-                         rr.EncodedImage(contents=encode_jpeg(und, 80), media_type="image/jpeg"))
+            self.rec.log(paths.UNDISTORTED_IMAGE, encoded_image(encode_jpeg(und, 80)))
         except Exception as e:  # a view must not end the replay: say so in the recording
             self.rec.log(paths.EVENTS, rr.TextLog(
                 f"frame {index}: undistorted view failed: {type(e).__name__}: {e}", level="ERROR"))

@@ -1,0 +1,28 @@
+"""Encoded image bytes as Rerun images, without copying them.
+
+``rr.EncodedImage(contents=data)`` copies the bytes into a new Arrow buffer
+(``pa.concat_arrays`` of the one blob): 280 KB a frame at 1920x1440, in
+memory that pyarrow's allocator had handed back to the OS, so its pages come
+fresh from the kernel each time. In a logged replay that is about 0.6 ms of
+the main thread a frame (py-spy, docs/performance.md). `encoded_image`
+wraps the bytes themselves: an Arrow buffer over the ``bytes`` object, which
+the buffer keeps alive until Rerun has sent it.
+"""
+
+from __future__ import annotations
+
+import pyarrow as pa
+import rerun as rr
+
+
+def blob_array(data: bytes) -> pa.ListArray:
+    """One Rerun blob (``list<uint8>``) over `data`'s own memory."""
+    n = len(data)
+    values = pa.UInt8Array.from_buffers(pa.uint8(), n, [None, pa.py_buffer(data)])
+    return pa.ListArray.from_arrays(pa.array([0, n], pa.int32()), values,
+                                    type=rr.components.BlobBatch._ARROW_DATATYPE)
+
+
+def encoded_image(data: bytes, media_type: str = "image/jpeg") -> rr.EncodedImage:
+    """``rr.EncodedImage(contents=data, media_type=media_type)``, sharing `data`'s memory."""
+    return rr.EncodedImage.from_fields(blob=blob_array(data), media_type=media_type)
