@@ -17,6 +17,13 @@ def test_the_blob_is_the_bytes_themselves():
     assert batch.values.buffers()[1].address == pa.py_buffer(data).address
 
 
+def test_a_buffer_of_wider_items_is_its_bytes():
+    import numpy as np
+
+    words = np.arange(6, dtype=np.uint32)
+    assert len(blob_array(words).values) == 24
+
+
 def test_it_reads_back_as_the_bytes_and_media_type_logged(tmp_path):
     path = tmp_path / "i.rrd"
     rec = rr.RecordingStream("scara-view-images")

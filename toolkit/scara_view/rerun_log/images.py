@@ -16,9 +16,10 @@ import rerun as rr
 
 
 def blob_array(data: bytes) -> pa.ListArray:
-    """One Rerun blob (``list<uint8>``) over `data`'s own memory."""
-    n = len(data)
-    values = pa.UInt8Array.from_buffers(pa.uint8(), n, [None, pa.py_buffer(data)])
+    """One Rerun blob (``list<uint8>``) over `data`'s own memory (any contiguous buffer)."""
+    buf = pa.py_buffer(data)
+    n = buf.size
+    values = pa.UInt8Array.from_buffers(pa.uint8(), n, [None, buf])
     return pa.ListArray.from_arrays(pa.array([0, n], pa.int32()), values,
                                     type=rr.components.BlobBatch._ARROW_DATATYPE)
 
