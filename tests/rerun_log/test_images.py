@@ -1,5 +1,6 @@
 """Encoded images logged without copying their bytes (rerun_log/images.py)."""
 
+import numpy as np
 import pyarrow as pa
 import rerun as rr
 from rerun.chunk import RrdReader
@@ -18,8 +19,6 @@ def test_the_blob_is_the_bytes_themselves():
 
 
 def test_a_buffer_of_wider_items_is_its_bytes():
-    import numpy as np
-
     words = np.arange(6, dtype=np.uint32)
     assert len(blob_array(words).values) == 24
 

@@ -3,13 +3,14 @@
 glibc gives each thread its own malloc arena, and a thread's arena serves
 what the thread allocates. A replay's reader thread (`replay.prefetch`)
 decodes every frame, so the frames in flight (a few 8 MB blocks at
-1920x1440) live in its arena. A new reader for every replay gets an arena
-that holds none of that memory yet, and the kernel hands it out page by
-page again: about 7 000 page faults a replay at 1920x1440, 4-8 ms of
-kernel time a frame over a 40-frame replay on the 2-core VM of
-docs/performance.md. A process that replays many times (``report`` over
-sessions, a sweep run in one process, a benchmark's rounds) pays that on
-every replay.
+1920x1440) live in its arena. When a thread ends, glibc hands its arena to
+the next thread that starts; after a logged replay the last to end is the
+view's worker, so a new reader got the worker's arena, which holds none of
+the frames' memory, and the kernel handed that memory out page by page
+again: about 7 000 page faults a replay at 1920x1440, 5-9 ms of kernel time
+a frame over a 40-frame replay on the 2-core VM of docs/performance.md. A
+process that replays many times (``report`` over sessions, a sweep run in
+one process, a benchmark's rounds) paid that on every replay.
 
 `KeptThreads` runs each job on a daemon thread left idle by an earlier job
 (started anew only when none is idle), so a reader keeps its arena from one
