@@ -23,12 +23,9 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-import rerun as rr
+from bench_replay import run as timed_replay
 from common import simulated_session
 
-from scara_view.pipeline.replay import build_pipelines, replay
-from scara_view.pipeline.spec import parse_pipeline
-from scara_view.rerun_log.frames import ReplayLogger
 from scara_view.session import Session
 
 TICK = os.sysconf("SC_CLK_TCK")
@@ -59,17 +56,8 @@ def _role(name: str | None, comm: str) -> str:
 
 
 def run(session: Session, log: bool, tmp: Path) -> tuple[float, dict[str, list[float]]]:
-    """Wall ms a frame and, per role, [CPU ms, kernel ms, faults] a frame of one replay."""
-    spec = parse_pipeline("default")
-    pipes = build_pipelines(session, [spec])
-    consumers, rec = [], None
-    if log:
-        rec = rr.RecordingStream("scara-view-bench")
-        rec.save(tmp / "threads.rrd")
-        logger = ReplayLogger(rec, session.manifest, [spec.key], camera=session.camera,
-                              plane=session.plane)
-        logger.log_static()
-        consumers.append(logger.log_frame)
+    """Wall ms a frame and, per role, [CPU ms, kernel ms, faults] a frame of one replay
+    (`bench_replay.run`'s, the recording's set-up included)."""
     names: dict[int, str] = {}
     before, seen = _threads(), {}
     stop = threading.Event()
@@ -82,17 +70,10 @@ def run(session: Session, log: bool, tmp: Path) -> tuple[float, dict[str, list[f
 
     watcher = threading.Thread(target=watch, name="watcher")
     watcher.start()
-    t0 = time.perf_counter()
-    replay(session, pipes, consumers=consumers)
-    if rec is not None:
-        logger.close()
-        rec.flush()
-    wall = time.perf_counter() - t0
+    fps, _ = timed_replay(session, "default", log, tmp)
     stop.set()
     watcher.join()
     seen.update(_threads())
-    if rec is not None:
-        rec.disconnect()
     n = len(session)
     per = defaultdict(lambda: [0.0, 0.0, 0.0])
     for tid, (comm, user, kernel, faults) in seen.items():
@@ -104,7 +85,7 @@ def run(session: Session, log: bool, tmp: Path) -> tuple[float, dict[str, list[f
         got[0] += 1000 * (user - u0 + kernel - k0) / n
         got[1] += 1000 * (kernel - k0) / n
         got[2] += (faults - f0) / n
-    return 1000 * wall / n, dict(per)
+    return 1000 / fps, dict(per)
 
 
 def main():
