@@ -1,14 +1,10 @@
 """Freed frame buffers are reused, not handed back to the OS (pipeline/heap.py)."""
 
-import platform
-import subprocess
-import sys
 
 import pytest
 
+from fresh_process import GLIBC, run_probe
 from scara_view.pipeline import heap
-
-GLIBC = platform.system() == "Linux" and platform.libc_ver()[0] == "glibc"
 
 # Three 1920x1440 frames alive at once (decoded ahead, in the pipeline, in the view), freed,
 # ten times over: page faults a round after the first.
@@ -30,9 +26,7 @@ print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0) / 10)
 
 
 def _faults(mode: str) -> float:
-    out = subprocess.run([sys.executable, "-c", PROBE, mode], capture_output=True, text=True,
-                         check=True)
-    return float(out.stdout)
+    return float(run_probe(PROBE, mode))
 
 
 @pytest.mark.skipif(not GLIBC, reason="mallopt is glibc's")

@@ -1,15 +1,11 @@
 """Threads kept between jobs (pipeline/threads.py)."""
 
-import platform
-import subprocess
-import sys
 import threading
 
 import pytest
 
+from fresh_process import GLIBC, run_probe
 from scara_view.pipeline.threads import KeptThreads
-
-GLIBC = platform.system() == "Linux" and platform.libc_ver()[0] == "glibc"
 
 
 def test_an_idle_thread_takes_the_next_job():
@@ -80,9 +76,7 @@ print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
 
 
 def _faults(mode: str) -> int:
-    out = subprocess.run([sys.executable, "-c", PROBE, mode], capture_output=True, text=True,
-                         check=True)
-    return int(out.stdout)
+    return int(run_probe(PROBE, mode))
 
 
 @pytest.mark.skipif(not GLIBC, reason="per-thread arenas are glibc's")
