@@ -30,9 +30,12 @@ def test_busy_threads_are_not_waited_for_and_at_most_keep_stay():
     assert len(pool.threads()) == 2 and pool.idle() == 2
 
 
-def test_a_job_that_raises_does_not_end_its_thread():
+def test_a_job_that_raises_is_reported_and_does_not_end_its_thread(monkeypatch):
+    reported = []
+    monkeypatch.setattr(threading, "excepthook", lambda args: reported.append(args.exc_type))
     pool = KeptThreads("t")
     assert pool.submit(lambda: 1 / 0).wait(5)
+    assert reported == [ZeroDivisionError]
     got = []
     assert pool.submit(lambda: got.append(threading.current_thread().name)).wait(5)
     assert got == ["t"] and len(pool.threads()) == 1

@@ -21,6 +21,7 @@ replay inside another replay's consumer cannot wait for a busy reader.
 from __future__ import annotations
 
 import queue
+import sys
 import threading
 from collections.abc import Callable
 
@@ -47,8 +48,10 @@ class KeptThreads:
     def submit(self, fn: Callable[[], object]) -> threading.Event:
         """Run ``fn()`` on a kept thread (a new one if none is idle).
 
-        Returns an event set once `fn` has returned (or raised: `fn` must
-        hand its own errors on, as `replay.prefetch`'s reader does).
+        Returns an event set once `fn` has returned or raised. An error that
+        `fn` lets out is reported like any uncaught error of a thread
+        (`threading.excepthook`), and the thread goes on; a job whose errors
+        matter hands them on itself, as `replay.prefetch`'s reader does.
         """
         done = threading.Event()
         with self._lock:
@@ -76,8 +79,9 @@ class KeptThreads:
             fn, done = self._jobs.get()
             try:
                 fn()
-            except BaseException:  # noqa: BLE001  (fn hands its errors on; the thread goes on)
-                pass
+            except BaseException:  # noqa: BLE001  (reported as a thread's error; the thread goes on)
+                threading.excepthook(threading.ExceptHookArgs(
+                    (*sys.exc_info(), threading.current_thread())))
             finally:
                 done.set()
             with self._lock:
