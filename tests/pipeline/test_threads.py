@@ -51,19 +51,24 @@ from scara_view.pipeline.heap import keep_freed_frames
 from scara_view.pipeline.threads import KeptThreads
 keep_freed_frames(1920 * 1440 * 3)
 pool = KeptThreads("reader")
-def decode(go, n=12):
-    go.wait()  # the reader starts first, as a replay's does
+def decode(ready, go, n=12):
+    # A thread takes its arena at its first malloc: the reader's comes first, as in a replay
+    # (glibc hands a new thread the arena of the thread that ended last).
+    np.ones(10**5, np.uint8)
+    ready.set()
+    go.wait()
     alive = []
     for _ in range(n):  # five frames in flight, as a logged replay holds them
         alive.append(np.ones(1920 * 1440 * 3, np.uint8))
         if len(alive) > 5:
             alive.pop(0)
 def run():
-    go, end = threading.Event(), threading.Event()
+    ready, go, end = threading.Event(), threading.Event(), threading.Event()
     if sys.argv[1] == "kept":
-        done = pool.submit(lambda: decode(go))
+        done = pool.submit(lambda: decode(ready, go))
     else:
-        t = threading.Thread(target=decode, args=(go,)); t.start()
+        t = threading.Thread(target=decode, args=(ready, go)); t.start()
+    ready.wait()
     def view_worker():  # started after the reader, ended after it: its arena is freed last
         small = np.ones(10**5, np.uint8)
         go.set()
