@@ -5,13 +5,18 @@ import pyarrow as pa
 import rerun as rr
 from rerun.chunk import RrdReader
 
-from scara_view.rerun_log.images import blob_array, encoded_image
+from scara_view.rerun_log.images import BLOB_TYPE, blob_array, encoded_image
+
+
+def test_the_blob_type_is_rerun_s():
+    # Were it not (a new rerun-sdk), Rerun would convert the blob again: copy it, or refuse it.
+    assert BLOB_TYPE == rr.components.BlobBatch._ARROW_DATATYPE
 
 
 def test_the_blob_is_the_bytes_themselves():
     data = bytes(range(256)) * 40
     blob = blob_array(data)
-    assert blob.type == rr.components.BlobBatch._ARROW_DATATYPE
+    assert blob.type == BLOB_TYPE
     assert blob.values.buffers()[1].address == pa.py_buffer(data).address  # no copy
     img = encoded_image(data)
     batch = img.as_component_batches()[0].as_arrow_array()

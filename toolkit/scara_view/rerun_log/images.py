@@ -14,14 +14,16 @@ from __future__ import annotations
 import pyarrow as pa
 import rerun as rr
 
+#: Rerun's blob type (``rerun.components.BlobBatch``'s Arrow type in rerun-sdk 0.41).
+BLOB_TYPE = pa.list_(pa.field("item", pa.uint8(), nullable=False))
+
 
 def blob_array(data: bytes) -> pa.ListArray:
     """One Rerun blob (``list<uint8>``) over `data`'s own memory (any contiguous buffer)."""
     buf = pa.py_buffer(data)
     n = buf.size
     values = pa.UInt8Array.from_buffers(pa.uint8(), n, [None, buf])
-    return pa.ListArray.from_arrays(pa.array([0, n], pa.int32()), values,
-                                    type=rr.components.BlobBatch._ARROW_DATATYPE)
+    return pa.ListArray.from_arrays(pa.array([0, n], pa.int32()), values, type=BLOB_TYPE)
 
 
 def encoded_image(data: bytes, media_type: str = "image/jpeg") -> rr.EncodedImage:
