@@ -27,6 +27,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from ..rerun_log.images import encoded_image
 from .run import CalibrationRun, format_report
 
 #: Residual arrows are drawn this many times longer than they are.
@@ -50,7 +51,7 @@ def _log_photo(rec, path: Path, entity: str, image=None) -> np.ndarray | None:
     img = cv2.imdecode(data, cv2.IMREAD_COLOR) if image is None else image
     media = _MEDIA.get(path.suffix.lower())
     if media is not None:
-        rec.log(entity, rr.EncodedImage(contents=data.tobytes(), media_type=media), static=True)
+        rec.log(entity, encoded_image(data, media), static=True)
     elif img is not None:
         rec.log(entity, rr.Image(img, color_model="BGR").compress(jpeg_quality=90), static=True)
     return img

@@ -23,6 +23,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from ..rerun_log.images import encoded_image
 from .run import TuneResult, format_result
 from .sphere import BODY
 
@@ -55,8 +56,7 @@ class TuneLogger:
         rec = self.rec
         rec.set_time("frame", sequence=frame.index)
         if frame.encoded is not None:
-            rec.log("tune/frame/image", rr.EncodedImage(contents=frame.encoded,
-                                                        media_type="image/jpeg"))
+            rec.log("tune/frame/image", encoded_image(frame.encoded))
         else:
             rec.log("tune/frame/image",
                     rr.Image(frame.image, color_model="BGR").compress(jpeg_quality=90))
