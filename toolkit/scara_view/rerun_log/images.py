@@ -3,7 +3,7 @@
 ``rr.EncodedImage(contents=data)`` copies the bytes into a new Arrow buffer
 (``pa.concat_arrays`` of the one blob): 280 KB a frame at 1920x1440, in
 memory that pyarrow's allocator had handed back to the OS, so its pages come
-fresh from the kernel each time. In a logged replay that is about 0.6 ms of
+fresh from the kernel each time. In a logged replay that is about 0.7 ms of
 the main thread a frame (py-spy, docs/performance.md). `encoded_image`
 wraps the bytes themselves: an Arrow buffer over the ``bytes`` object, which
 the buffer keeps alive until Rerun has sent it.
