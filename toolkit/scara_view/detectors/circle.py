@@ -449,16 +449,24 @@ def _line_fits(r, prof, sel):
     samples per ray). Returns ``(mean value, slope, mean r)``, shaped ``(S, n_rays, 1, C)``,
     ``(S, n_rays, 1, C)`` and ``(S, n_rays, 1, 1)``: the line is
     ``value + slope (r - mean r)`` (`_line_values`).
+
+    With weights ``w_i`` (the selection), ``r_m = sum w r / sum w``,
+    ``p_m = sum w p / sum w`` and ``slope = sum w (r - r_m)(p - p_m) / sum w (r - r_m)^2``.
+    The sums over samples are matrix products of the weight rows with each ray's
+    profile, so no ``(S, n_rays, len(r), C)`` temporary is made.
     """
     W = np.asarray(sel, dtype=np.float64)                              # (S, n, L)
-    sw = np.maximum(W.sum(axis=2, keepdims=True), 1e-12)               # (S, n, 1)
-    rm = (W * r).sum(axis=2, keepdims=True) / sw                       # (S, n, 1)
-    dr = (r - rm) * W                                                  # (S, n, L)
-    var = (dr * (r - rm)).sum(axis=2, keepdims=True)                   # (S, n, 1)
-    pm = (W[..., None] * prof).sum(axis=2, keepdims=True) / sw[..., None]
-    cov = (dr[..., None] * (prof - pm)).sum(axis=2, keepdims=True)
-    slope = np.where(var[..., None] > 0, cov / np.maximum(var[..., None], 1e-12), 0.0)
-    return pm, slope, rm[..., None]
+    sw = np.maximum(W.sum(axis=2), 1e-12)                              # (S, n)
+    rm = (W @ r) / sw                                                  # (S, n)
+    dev = r - rm[..., None]                                            # (S, n, L)
+    dr = dev * W
+    var = (dr * dev).sum(axis=2)[..., None, None]                      # (S, n, 1, 1)
+    pm = np.matmul(W[:, :, None, :], prof) / sw[..., None, None]       # (S, n, 1, C)
+    # sum w (r - r_m)(p - p_m) = sum w (r - r_m) p - p_m sum w (r - r_m); the last sum is 0
+    # but for rounding.
+    cov = np.matmul(dr[:, :, None, :], prof) - pm * dr.sum(axis=2)[..., None, None]
+    slope = np.where(var > 0, cov / np.maximum(var, 1e-12), 0.0)
+    return pm, slope, rm[..., None, None]
 
 
 def _line_values(lines, r, which=None):

@@ -260,19 +260,31 @@ class CameraModel:
             xy = np.where(good[:, None], xy + step, xy)
         return xy
 
+    @property
+    def _k(self) -> tuple[float, float, float, float, float]:
+        """``(fx, s, cx, fy, cy)`` as Python floats (cached: the point functions run a few
+        hundred times a frame, and unpacking `K` each time costs more than their arithmetic)."""
+        k = self._cache.get("k")
+        if k is None:
+            k = self._cache["k"] = tuple(float(v) for v in (*self.K[0], self.K[1, 1], self.K[1, 2]))
+        return k
+
     def _pixel_to_distorted(self, uv) -> np.ndarray:
         """``K^-1 (u, v, 1)``: raw pixels ``(N, 2)`` -> distorted normalized coordinates."""
-        fx, s, cx = self.K[0]
-        fy, cy = self.K[1, 1], self.K[1, 2]
-        y = (uv[:, 1] - cy) / fy
-        x = (uv[:, 0] - cx - s * y) / fx
-        return np.stack([x, y], axis=-1)
+        fx, s, cx, fy, cy = self._k
+        xd = np.empty((len(uv), 2))
+        y = xd[:, 1]
+        np.divide(uv[:, 1] - cy, fy, out=y)
+        np.divide(uv[:, 0] - cx - s * y, fx, out=xd[:, 0])
+        return xd
 
     def _distorted_to_pixel(self, xd) -> np.ndarray:
         """``K (x_d, y_d, 1)``: distorted normalized coordinates ``(N, 2)`` -> raw pixels."""
-        fx, s, cx = self.K[0]
-        fy, cy = self.K[1, 1], self.K[1, 2]
-        return np.stack([fx * xd[:, 0] + s * xd[:, 1] + cx, fy * xd[:, 1] + cy], axis=-1)
+        fx, s, cx, fy, cy = self._k
+        uv = np.empty((len(xd), 2))
+        uv[:, 0] = fx * xd[:, 0] + s * xd[:, 1] + cx
+        uv[:, 1] = fy * xd[:, 1] + cy
+        return uv
 
     def _distorted_radius(self, uv) -> np.ndarray:
         """``|K^-1 (u, v, 1)|``: the distorted normalized radius of raw pixels ``(N, 2)``."""
