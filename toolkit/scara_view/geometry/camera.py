@@ -118,21 +118,25 @@ class CameraModel:
             Normalized coordinates ``(X_c / Z_c, Y_c / Z_c)``.
         """
         uv = np.asarray(uv, dtype=np.float64)
-        pts = uv.reshape(-1, 1, 2)
-        out = np.full_like(pts, np.nan)
-        ok = np.isfinite(pts).all(axis=2).ravel()
-        xd = self._pixel_to_distorted(pts[ok].reshape(-1, 2))
+        xd = self._pixel_to_distorted(uv.reshape(-1, 2))  # NaN rows stay NaN
         # Beyond the radius where the lens model folds back there is no unique ray.
-        inside = np.hypot(xd[:, 0], xd[:, 1]) <= self.distorted_radius_limit()
-        ok[ok] = inside
+        ok = np.hypot(xd[:, 0], xd[:, 1]) <= self.distorted_radius_limit()  # False for NaN
+        if ok.all():  # the usual case, without the masked copies
+            return self._undistort(xd).reshape(uv.shape)
+        out = np.full_like(xd, np.nan)
         if ok.any():
-            undistort = cv2.fisheye.undistortPoints if self.model == "fisheye" else cv2.undistortPoints
-            xd = xd[inside].reshape(-1, 1, 2)
-            xy = undistort(xd, _EYE3, self.D, criteria=_UNDISTORT_CRITERIA)
-            if self.model == "pinhole":
-                xy = self._newton_polish(xy.reshape(-1, 2), xd.reshape(-1, 2)).reshape(-1, 1, 2)
-            out[ok] = xy
+            out[ok] = self._undistort(xd[ok])
         return out.reshape(uv.shape)
+
+    def _undistort(self, xd) -> np.ndarray:
+        """Distorted normalized coordinates ``(N, 2)``, inside the model's one-to-one radius,
+        to normalized ones ``(N, 2)``."""
+        xd = xd.reshape(-1, 1, 2)
+        undistort = cv2.fisheye.undistortPoints if self.model == "fisheye" else cv2.undistortPoints
+        xy = undistort(xd, _EYE3, self.D, criteria=_UNDISTORT_CRITERIA).reshape(-1, 2)
+        if self.model == "pinhole":
+            xy = self._newton_polish(xy, xd.reshape(-1, 2))
+        return xy
 
     def normalized_to_pixel(self, xy) -> np.ndarray:
         """Distort normalized coordinates to raw pixels (inverse of `pixel_to_normalized`)."""
@@ -156,19 +160,26 @@ class CameraModel:
         would mirror them into the image. NaN rows stay NaN.
         """
         rays = np.asarray(rays, dtype=np.float64).reshape(-1, 1, 3)
-        out = np.full((rays.shape[0], 2), np.nan)
         ok = np.isfinite(rays).all(axis=2).ravel() & (rays[:, 0, 2] > 0)
         with np.errstate(invalid="ignore", divide="ignore"):
             r = np.hypot(rays[:, 0, 0], rays[:, 0, 1]) / rays[:, 0, 2]
         ok &= ~(r > self.ray_radius_limit())
+        if ok.all():  # the usual case, without the masked copies
+            return self._distorted_to_pixel(self._project(rays))
+        out = np.full((rays.shape[0], 2), np.nan)
         if ok.any():
-            zero = np.zeros(3)
-            if self.model == "fisheye":
-                xd, _ = cv2.fisheye.projectPoints(rays[ok], zero, zero, _EYE3, self.D)
-            else:
-                xd, _ = cv2.projectPoints(rays[ok], zero, zero, _EYE3, self.D)
-            out[ok] = self._distorted_to_pixel(xd.reshape(-1, 2))
+            out[ok] = self._distorted_to_pixel(self._project(rays[ok]))
         return out
+
+    def _project(self, rays) -> np.ndarray:
+        """Rays ``(N, 1, 3)`` in front of the camera and inside the model's one-to-one radius
+        to distorted normalized coordinates ``(N, 2)``."""
+        zero = np.zeros(3)
+        if self.model == "fisheye":
+            xd, _ = cv2.fisheye.projectPoints(rays, zero, zero, _EYE3, self.D)
+        else:
+            xd, _ = cv2.projectPoints(rays, zero, zero, _EYE3, self.D)
+        return xd.reshape(-1, 2)
 
     # -- images -------------------------------------------------------------
     def valid_mask_radius(self) -> float | None:
