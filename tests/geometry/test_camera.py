@@ -111,6 +111,26 @@ def test_fisheye_outside_its_circle_is_nan_and_not_in_view():
     assert not cam.in_view([[-1, 720]]).any()  # left of the image's edge at -0.5
 
 
+
+@pytest.mark.parametrize("model", ["fisheye", "pinhole"])
+def test_a_batch_with_invalid_points_gives_each_valid_one_as_alone(model):
+    # The point functions take a shortcut when every point is valid; a batch with NaN,
+    # off-circle or behind-camera entries must still give each valid point its own value.
+    D = [-0.03, 0.01, -0.004, 0.0005] if model == "fisheye" else [-0.2, 0.05, 1e-4, -1e-4, 0.0]
+    cam = CameraModel(model, [[620, 0, 960], [0, 630, 720], [0, 0, 1]], D, (W, H))
+    good = [[100.0, 200.0], [960.0, 720.0], [1500.0, 1000.0]]
+    far = [[1e7, 720.0]] if model == "fisheye" else [[np.inf, 0.0]]
+    batch = np.array([good[0], [np.nan, 3.0], good[1], *far, good[2]])
+    xy = cam.pixel_to_normalized(batch)
+    assert np.isnan(xy[[1, 3]]).all()
+    for i, p in zip([0, 2, 4], good, strict=True):
+        np.testing.assert_array_equal(xy[i], cam.pixel_to_normalized([p])[0])
+    rays = np.array([[0.1, 0.2, 1.0], [0.0, 0.0, -1.0], [-0.3, 0.1, 1.0], [np.nan, 0, 1]])
+    uv = cam.rays_to_pixel(rays)
+    assert np.isnan(uv[[1, 3]]).all()
+    for i in (0, 2):
+        np.testing.assert_array_equal(uv[i], cam.rays_to_pixel(rays[i:i + 1])[0])
+
 def test_shapes_preserved():
     cam = CameraModel("pinhole", np.diag([500.0, 500.0, 1.0]), np.zeros(5), (640, 480))
     assert cam.pixel_to_normalized([1.0, 2.0]).shape == (2,)
