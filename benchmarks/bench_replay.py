@@ -12,7 +12,10 @@ divides each replay's rate by the decode rate measured just before it: the
 median over the rounds, which a slow phase of a shared host (which slows
 both) moves less than the best-of figures. The targets:
 the default pipeline with its default logging at no less than 0.8x of bare
-JPEG decoding (`cv2.imdecode` of the file's bytes), `blob` at 0.5x. The last
+JPEG decoding (`cv2.imdecode` of the file's bytes), `blob` at 0.5x. The
+replay's own decoder (`session.frames.decode`: libjpeg-turbo through
+simplejpeg for JPEG frames, the same pixels for less CPU) has its
+own row, so a replay's rate can be read against that floor too. The last
 column, CPU time per frame summed over the threads, is the work itself and
 varies less with the load than the rates do.
 """
@@ -34,18 +37,28 @@ from scara_view.pipeline.replay import build_pipelines, replay
 from scara_view.pipeline.spec import parse_pipeline
 from scara_view.rerun_log.frames import ReplayLogger
 from scara_view.session import Session
+from scara_view.session.frames import decode
 
 PIPELINES = ["default", "paper-kf", "paper-pf", "blob+kalman", "annotations+none"]
 
 
-def bare_decode(session: Session) -> tuple[float, float]:
-    """Frames per second of reading + `cv2.imdecode`, and CPU ms per frame."""
+def opencv_decode(data: bytes) -> np.ndarray | None:
+    return cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+
+
+def replay_decode(data: bytes) -> np.ndarray | None:
+    return decode(data, "frame")[0]
+
+
+def bare_decode(session: Session, decoder=opencv_decode) -> tuple[float, float]:
+    """Frames per second of reading + decoding (`cv2.imdecode`, the targets' reference, by
+    default), and CPU ms per frame."""
     c0 = time.process_time()
     t0 = time.perf_counter()
     n = 0
     for name in session.files:
         data = (session.root / "frames" / name).read_bytes()
-        img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+        img = decoder(data)
         assert img is not None
         n += 1
     return n / (time.perf_counter() - t0), 1000 * (time.process_time() - c0) / n
@@ -90,7 +103,7 @@ def main():
     print("load average before: {:.1f} {:.1f} {:.1f}".format(*os.getloadavg()))
     configs = [(text, log) for text in a.pipelines for log in (False, True)]
     best = {c: (0.0, float("inf")) for c in configs}
-    decode = (0.0, float("inf"))
+    ref = own = (0.0, float("inf"))
 
     def better(old, new):
         return (max(old[0], new[0]), min(old[1], new[1]))
@@ -98,8 +111,9 @@ def main():
     shares = {c: [] for c in configs}  # each round's rate over that round's decode rate
     with tempfile.TemporaryDirectory() as d:
         for _ in range(a.repeat):
+            own = better(own, bare_decode(session, replay_decode))
             this = bare_decode(session)
-            decode = better(decode, this)
+            ref = better(ref, this)
             for c in configs:
                 got = run(session, c[0], c[1], Path(d))
                 best[c] = better(best[c], got)
@@ -107,11 +121,13 @@ def main():
     print("load average after: {:.1f} {:.1f} {:.1f}".format(*os.getloadavg()))
     print("\n| what | frames/s | share of decode rate | same round, median (range) | CPU ms/frame |"
           "\n|---|---|---|---|---|")
-    print(f"| bare JPEG decode | {decode[0]:.1f} | 100 % | | {decode[1]:.1f} |")
+    print(f"| bare JPEG decode (`cv2.imdecode`) | {ref[0]:.1f} | 100 % | | {ref[1]:.1f} |")
+    print(f"| the replay's own decode (`session.frames.decode`) | {own[0]:.1f} | "
+          f"{100 * own[0] / ref[0]:.0f} % | | {own[1]:.1f} |")
     for (text, log), (fps, cpu) in best.items():
         what = f"{text}, {'with' if log else 'no'} logging"
         r = 100 * np.array(shares[(text, log)])
-        print(f"| {what} | {fps:.1f} | {100 * fps / decode[0]:.0f} % | {np.median(r):.0f} % "
+        print(f"| {what} | {fps:.1f} | {100 * fps / ref[0]:.0f} % | {np.median(r):.0f} % "
               f"({r.min():.0f}-{r.max():.0f}) | {cpu:.1f} |", flush=True)
 
 

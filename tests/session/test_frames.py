@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from scara_view.session import Session, SessionError, natural_key
+from scara_view.session import frames as frames_module
 from scara_view.session.frames import list_frame_files
 from scara_view.session.handmade import frame_value, write_frames
 
@@ -105,8 +106,8 @@ def test_the_last_frame_is_never_dropped(make_session, video):
 def test_frames_are_lazy(make_session, monkeypatch):
     """Opening a session and listing its frames decodes nothing."""
     calls = []
-    real = cv2.imdecode
-    monkeypatch.setattr(cv2, "imdecode", lambda *a: calls.append(1) or real(*a))
+    real = frames_module.decode
+    monkeypatch.setattr(frames_module, "decode", lambda *a: calls.append(1) or real(*a))
     s = Session(make_session(n=4))
     assert len(s) == 4 and calls == []
     it = s.frames()

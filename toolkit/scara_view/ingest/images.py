@@ -24,6 +24,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from ..session.frames import decode
+
 _MAGIC = (
     (b"\xff\xd8\xff", ".jpg"),
     (b"\x89PNG\r\n\x1a\n", ".png"),
@@ -151,5 +153,5 @@ def raw_to_png(height: int, width: int, encoding: str, step: int, data, bigendia
 
 def decoded_size(data: bytes) -> tuple[int, int] | None:
     """``(width, height)`` of encoded image bytes, or None when they do not decode."""
-    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)  # as the session reads it
+    img, _ = decode(data, "frame")  # as the session reads it
     return None if img is None else (img.shape[1], img.shape[0])

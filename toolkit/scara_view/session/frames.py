@@ -24,6 +24,7 @@ import numpy as np
 
 from .csv_tables import cell_number, iter_rows, number, read_table
 from .errors import SessionError
+from .jpeg import decode_jpeg
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 JPEG_SUFFIXES = (".jpg", ".jpeg")
@@ -218,10 +219,16 @@ def decode(data: bytes, name: str) -> tuple[np.ndarray | None, str | None]:
     """Decode image bytes to BGR uint8; return ``(image, None)`` or ``(None, reason)``.
 
     Grey and 16-bit images become 8-bit BGR, an alpha channel is dropped, EXIF
-    orientation is applied (all as ``cv2.imread`` does).
+    orientation is applied (all as ``cv2.imread`` does). JPEG bytes are decoded
+    by `jpeg.decode_jpeg` where it gives the same pixels as OpenCV, for less
+    CPU.
     """
     if not data:
         return None, f"{name}: empty file"
+    if data[:3] == _JPEG_MAGIC:
+        img = decode_jpeg(data)  # OpenCV's pixels for less CPU, or None: OpenCV decides
+        if img is not None:
+            return img, None
     try:
         img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
     except cv2.error as e:
