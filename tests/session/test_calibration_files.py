@@ -122,3 +122,75 @@ def test_bad_plane_yaml(tmp_path, old, new, word):
 def test_missing_file(tmp_path):
     with pytest.raises(SessionError, match="does not exist"):
         read_camera(tmp_path / "camera.yaml")
+
+
+#: Mangled keys that OpenCV's own YAML parser (``cv2.FileStorage``) wrote past its buffers on:
+#: forked processes that read this aborted with ``malloc(): invalid size`` (20 of 20 in a
+#: loop; whether one does depends on its heap's layout), found by the fuzz tests.
+HEAP_BREAKER = (CONTRACT_CAMERA_YAML.replace("   cols: 3", "   c?ols: 3", 1)
+                .replace("   data: [ -3.0e-02", "   data[: [ -3.0e-02", 1))
+
+
+def test_a_file_that_broke_opencvs_parser_is_an_error(tmp_path):
+    (tmp_path / "camera.yaml").write_text(HEAP_BREAKER)
+    with pytest.raises(SessionError, match="camera.yaml: 'camera_matrix' is not a valid"):
+        read_camera(tmp_path / "camera.yaml")
+
+
+def test_calibration_files_are_never_parsed_by_opencv(tmp_path, monkeypatch):
+    """Reading must not go through cv2.FileStorage, whose parser a hostile file can make
+    corrupt the heap; writing still does (our own values)."""
+    real = cv2.FileStorage
+
+    def storage(*args):
+        if len(args) >= 2 and not args[1] & cv2.FILE_STORAGE_WRITE:
+            raise AssertionError("cv2.FileStorage opened for reading")
+        return real(*args)
+
+    monkeypatch.setattr(cv2, "FileStorage", storage)
+    cam = CameraModel("fisheye", np.diag([100.0, 100.0, 1.0]), np.zeros(4), (64, 48), 0.2)
+    write_camera(tmp_path / "camera.yaml", cam)
+    write_plane(tmp_path / "plane.yaml", PlaneHomography(np.diag([1e-3, -1e-3, 1.0]), 0.4))
+    assert read_camera(tmp_path / "camera.yaml") == cam
+    assert read_plane(tmp_path / "plane.yaml").rms_mm == 0.4
+    (tmp_path / "camera.yaml").write_text(HEAP_BREAKER)
+    with pytest.raises(SessionError):
+        read_camera(tmp_path / "camera.yaml")
+
+
+def test_fields_it_does_not_know_are_ignored_whatever_their_tags(tmp_path):
+    extra = ("views_used: 12\n"
+             "grid: !!opencv-nd-matrix\n   sizes: [ 2, 2 ]\n   dt: d\n   data: [ 1., 2., 3., 4. ]\n"
+             "note: !custom-tag \"kept by someone else\"\n"
+             "seq: !!opencv-seq [ 1, 2 ]\n")
+    (tmp_path / "camera.yaml").write_text(CONTRACT_CAMERA_YAML + extra)
+    assert read_camera(tmp_path / "camera.yaml").image_size == (64, 48)
+
+
+@pytest.mark.parametrize("text, words", [
+    (CONTRACT_CAMERA_YAML + "image_width: 65\n", ["duplicate", "image_width"]),
+    (CONTRACT_CAMERA_YAML.replace("camera_matrix: !!opencv-matrix", "camera_matrix:"),
+     ["'camera_matrix' is not an !!opencv-matrix"]),
+    (CONTRACT_CAMERA_YAML.replace("   dt: d\n", "   dt: 3d\n", 1), ["camera_matrix", "dt"]),
+    (CONTRACT_CAMERA_YAML.replace("   rows: 3", "   rows: 4", 1), ["camera_matrix", "4 x 3"]),
+    (CONTRACT_CAMERA_YAML.replace("0., 0., 1. ]", "0., 0., 1e999 ]"), ["camera_matrix", "finite"]),
+    (CONTRACT_CAMERA_YAML.replace("0., 0., 1. ]", "0., 0., " + "9" * 400 + " ]"),
+     ["camera_matrix", "finite"]),
+    (CONTRACT_CAMERA_YAML.replace("rms_px: 0.15", "rms_px: [ 0.15 ]"), ["rms_px", "number"]),
+    ("- a\n- b\n", ["no top-level mapping"]),
+    ("[" * 5000, ["camera.yaml"]),
+])
+def test_more_bad_camera_yaml(tmp_path, text, words):
+    (tmp_path / "camera.yaml").write_text(text)
+    with pytest.raises(SessionError) as info:
+        read_camera(tmp_path / "camera.yaml")
+    msg = str(info.value)
+    assert "camera.yaml" in msg and "\n" not in msg
+    for w in words:
+        assert w in msg, f"{w!r} not in {msg!r}"
+
+
+def test_not_utf8(tmp_path):
+    (tmp_path / "camera.yaml").write_bytes(CONTRACT_CAMERA_YAML.encode("utf-16"))
+    with pytest.raises(SessionError, match="camera.yaml: not UTF-8 text"):
+        read_camera(tmp_path / "camera.yaml")

@@ -1,13 +1,25 @@
 """``calibration/camera.yaml`` and ``calibration/plane.yaml`` (OpenCV FileStorage YAML).
 
-Both are read with ``cv2.FileStorage``, which also reads the ``%YAML:1.0``
-files of OpenCV 4.x. Writes are atomic: a temporary file in the same folder
-is renamed over the target, so a crash never leaves half a calibration.
+Both are written by ``cv2.FileStorage``. Writes are atomic: a temporary file
+in the same folder is renamed over the target, so a crash never leaves half a
+calibration.
+
+They are read by ruamel.yaml, not by ``cv2.FileStorage``: OpenCV's YAML
+parser writes past its buffers on some malformed files (a matrix whose
+``data`` key is mangled to ``data[``, a ``cols`` key cut up), and a process
+that reads one aborts (``malloc(): invalid size``) or goes on with a
+corrupted heap. A session is a folder people pass around, so its files are
+read by a parser that can only raise. The reader takes what OpenCV 4.x
+(``%YAML:1.0``) and 5 (``%YAML 1.2``) write and what OpenCV reads of it:
+``!!opencv-matrix`` mappings of ``rows``, ``cols``, ``dt`` and ``data``,
+integers and reals, quoted or plain strings, fields it does not know
+(ignored, whatever their tags).
 """
 
 from __future__ import annotations
 
 import os
+import re
 import tempfile
 from pathlib import Path
 
@@ -18,48 +30,105 @@ from ..geometry.camera import CameraModel
 from ..geometry.plane import PlaneHomography
 from .errors import SessionError
 
+#: OpenCV 4.x's header, which is not a YAML directive (YAML's is ``%YAML 1.x``).
+_OPENCV4_HEADER = re.compile(r"\A\s*%YAML:\d\.\d[^\n]*\n")
 
-def _open_read(path: Path) -> cv2.FileStorage:
+
+#: ``dt`` of a one-channel matrix: OpenCV's type letters (``d`` double, ``f`` float, ``i``
+#: int, ...), optionally with a count of 1.
+_ONE_CHANNEL = re.compile(r"1?[a-zA-Z]")
+
+
+class _Matrix(dict):
+    """A mapping tagged ``!!opencv-matrix``."""
+
+
+def _yaml():
+    from ruamel.yaml import YAML
+    from ruamel.yaml.constructor import SafeConstructor
+    from ruamel.yaml.nodes import MappingNode, SequenceNode
+
+    class Constructor(SafeConstructor):
+        """YAML's safe types, ``!!opencv-matrix`` as `_Matrix`, any other tag untagged."""
+
+    def matrix(loader, node):
+        data = _Matrix()
+        yield data
+        data.update(loader.construct_mapping(node, deep=True))
+
+    def untagged(loader, node):
+        if isinstance(node, MappingNode):
+            return loader.construct_mapping(node, deep=True)
+        if isinstance(node, SequenceNode):
+            return loader.construct_sequence(node, deep=True)
+        return loader.construct_scalar(node)
+
+    Constructor.add_constructor("tag:yaml.org,2002:opencv-matrix", matrix)
+    Constructor.add_constructor(None, untagged)
+    yaml = YAML(typ="safe", pure=True)
+    yaml.Constructor = Constructor
+    return yaml
+
+
+def _load(path: Path) -> dict:
+    """The top-level mapping of an OpenCV FileStorage YAML file (`SessionError` if none)."""
+    from ruamel.yaml.error import YAMLError
+
     if not path.is_file():
         raise SessionError(path, "file does not exist")
-    if path.stat().st_size == 0:
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise SessionError(path, f"cannot be read ({e.strerror})") from None
+    if not data:
         raise SessionError(path, "empty file")
     try:
-        fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_FORMAT_YAML)
-    except (cv2.error, SystemError) as e:  # the binding raises SystemError on some parse errors
-        detail = getattr(e, "err", None) or "parse error"
-        raise SessionError(path, f"not OpenCV FileStorage YAML ({detail})") from None
-    if not fs.isOpened():
-        raise SessionError(path, "cannot be read as OpenCV FileStorage YAML")
-    return fs
-
-
-def _node(fs, path, key):
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise SessionError(path, "not UTF-8 text, as OpenCV FileStorage YAML is") from None
+    text = _OPENCV4_HEADER.sub("", text, count=1)
     try:
-        return fs.getNode(key)
-    except (cv2.error, SystemError) as e:
-        raise SessionError(path, f"'{key}' cannot be read ({_cv_reason(e)})") from None
+        doc = next(iter(_yaml().load_all(text)), None)
+    except YAMLError as e:
+        first = " ".join(str(e).strip().split())
+        raise SessionError(path, f"not OpenCV FileStorage YAML ({first[:160]})") from None
+    except (ValueError, TypeError, RecursionError) as e:  # what a hostile scalar can raise
+        raise SessionError(path, f"not OpenCV FileStorage YAML ({type(e).__name__})") from None
+    if not isinstance(doc, dict):
+        raise SessionError(path, "cannot be read as OpenCV FileStorage YAML (no top-level "
+                           "mapping of fields)")
+    return doc
 
 
-def _cv_reason(e) -> str:
-    """The short reason of an OpenCV error (its message without the source location)."""
-    text = getattr(e, "err", None) or str(e)
-    return text.strip().splitlines()[-1] if text.strip() else type(e).__name__
+def _number(value) -> bool:
+    """Whether a YAML value is a number as OpenCV reads one (an int or a real, not a bool)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def _matrix(fs, path, key, shape=None) -> np.ndarray:
-    node = _node(fs, path, key)
-    if node.empty():
+def _matrix(doc, path, key, shape=None) -> np.ndarray:
+    if key not in doc or doc[key] is None:
         raise SessionError(path, f"missing required field '{key}'")
-    try:
-        m = node.mat()
-    except (cv2.error, SystemError) as e:
-        # e.g. a file cut short: rows/cols/dt/data missing or of the wrong type
-        raise SessionError(path, f"'{key}' is not a valid !!opencv-matrix (rows, cols, dt and "
-                           f"data; OpenCV: {_cv_reason(e)})") from None
-    if m is None:
+    m = doc[key]
+    if not isinstance(m, _Matrix):
         raise SessionError(path, f"'{key}' is not an !!opencv-matrix")
-    m = np.asarray(m, dtype=np.float64)
+    rows, cols, data = m.get("rows"), m.get("cols"), m.get("data")
+    if not (isinstance(rows, int) and isinstance(cols, int) and not isinstance(rows, bool)
+            and not isinstance(cols, bool) and rows > 0 and cols > 0):
+        raise SessionError(path, f"'{key}' is not a valid !!opencv-matrix (rows and cols must "
+                           f"be positive integers, got {rows!r} and {cols!r})")
+    if not (isinstance(m.get("dt"), str) and _ONE_CHANNEL.fullmatch(m["dt"].strip())):
+        raise SessionError(path, f"'{key}' is not a valid !!opencv-matrix (dt must be one "
+                           f"channel's type such as d, got {m.get('dt')!r})")
+    if not isinstance(data, list) or not all(_number(v) for v in data):
+        raise SessionError(path, f"'{key}' is not a valid !!opencv-matrix (data must be a "
+                           "list of numbers)")
+    if len(data) != rows * cols:
+        raise SessionError(path, f"'{key}' is not a valid !!opencv-matrix (rows x cols = "
+                           f"{rows} x {cols} but data has {len(data)} values)")
+    try:
+        m = np.array(data, dtype=np.float64).reshape(rows, cols)
+    except OverflowError:  # an integer beyond a double
+        raise SessionError(path, f"'{key}' has values that are not finite") from None
     if shape is not None and m.shape != shape:
         raise SessionError(path, f"'{key}' must be {shape[0]}x{shape[1]}, got {m.shape}")
     if not np.isfinite(m).all():
@@ -67,22 +136,24 @@ def _matrix(fs, path, key, shape=None) -> np.ndarray:
     return m
 
 
-def _real(fs, path, key, default=float("nan")) -> float:
-    node = _node(fs, path, key)
-    if node.empty():
+def _real(doc, path, key, default=float("nan")) -> float:
+    if key not in doc or doc[key] is None:
         return default
-    if not (node.isReal() or node.isInt()):
+    if not _number(doc[key]):
         raise SessionError(path, f"'{key}' must be a number")
-    return float(node.real())
+    try:
+        return float(doc[key])
+    except OverflowError:  # an integer beyond a double
+        raise SessionError(path, f"'{key}' is too large") from None
 
 
-def _size(fs, path, key) -> int:
-    node = _node(fs, path, key)
-    if node.empty():
+def _size(doc, path, key) -> int:
+    if key not in doc or doc[key] is None:
         raise SessionError(path, f"missing required field '{key}'")
-    if not node.isInt() or node.real() <= 0:
+    v = doc[key]
+    if not (isinstance(v, int) and not isinstance(v, bool)) or v <= 0:
         raise SessionError(path, f"'{key}' must be a positive integer (pixels)")
-    return int(node.real())
+    return v
 
 
 def read_camera(path, default_model: str | None = None) -> CameraModel:
@@ -103,24 +174,20 @@ def read_camera(path, default_model: str | None = None) -> CameraModel:
         an unknown model, a coefficient count the model does not have.
     """
     path = Path(path)
-    fs = _open_read(path)
-    try:
-        model_node = _node(fs, path, "camera_model")
-        model = None
-        if not model_node.empty():
-            model = model_node.string().strip()
-            if model not in ("fisheye", "pinhole"):
-                raise SessionError(path, "'camera_model' must be fisheye or pinhole, got "
-                                   f"{model or model_node.real()!r}")
-        size = (_size(fs, path, "image_width"), _size(fs, path, "image_height"))
-        K = _matrix(fs, path, "camera_matrix", (3, 3))
-        D = _matrix(fs, path, "distortion_coefficients")
-        if min(D.shape) != 1:
-            raise SessionError(path, f"'distortion_coefficients' must be 1xN, got {D.shape}")
-        D = D.ravel()
-        rms = _real(fs, path, "rms_px")
-    finally:
-        fs.release()
+    doc = _load(path)
+    model = None
+    if doc.get("camera_model") is not None:
+        value = doc["camera_model"]
+        model = value.strip() if isinstance(value, str) else value
+        if model not in ("fisheye", "pinhole"):
+            raise SessionError(path, f"'camera_model' must be fisheye or pinhole, got {model!r}")
+    size = (_size(doc, path, "image_width"), _size(doc, path, "image_height"))
+    K = _matrix(doc, path, "camera_matrix", (3, 3))
+    D = _matrix(doc, path, "distortion_coefficients")
+    if min(D.shape) != 1:
+        raise SessionError(path, f"'distortion_coefficients' must be 1xN, got {D.shape}")
+    D = D.ravel()
+    rms = _real(doc, path, "rms_px")
     if model is None:
         model = default_model or ("fisheye" if D.size == 4 else "pinhole")
     try:
@@ -132,12 +199,9 @@ def read_camera(path, default_model: str | None = None) -> CameraModel:
 def read_plane(path) -> PlaneHomography:
     """Read ``plane.yaml`` into a `PlaneHomography`."""
     path = Path(path)
-    fs = _open_read(path)
-    try:
-        H = _matrix(fs, path, "world_to_normalized", (3, 3))
-        rms = _real(fs, path, "rms_mm")
-    finally:
-        fs.release()
+    doc = _load(path)
+    H = _matrix(doc, path, "world_to_normalized", (3, 3))
+    rms = _real(doc, path, "rms_mm")
     try:
         return PlaneHomography(H, rms)
     except ValueError as e:
