@@ -178,6 +178,8 @@ def test_fields_it_does_not_know_are_ignored_whatever_their_tags(tmp_path):
      ["camera_matrix", "finite"]),
     (CONTRACT_CAMERA_YAML.replace("rms_px: 0.15", "rms_px: [ 0.15 ]"), ["rms_px", "number"]),
     ("- a\n- b\n", ["no top-level mapping"]),
+    (CONTRACT_CAMERA_YAML.replace("image_width: 64", "image_width: " + "9" * 400),
+     ["image_width", "positive integer", "up to"]),
     ("[" * 5000, ["camera.yaml"]),
 ])
 def test_more_bad_camera_yaml(tmp_path, text, words):

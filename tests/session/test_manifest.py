@@ -86,6 +86,9 @@ def test_equal_manifests_compare(tmp_path):
     assert a.marker("tip") == b.marker("tip")
 
 
+#: An integer beyond a double's range.
+HUGE = "9" * 400
+
 # (replace this, with that, expect these words in the message)
 BAD = {
     "bad toml": ("format = 1", "format = = 1", ["not valid TOML"]),
@@ -149,6 +152,24 @@ BAD = {
                             ["[encoders]", "offset_deg", "(-180, 180)"]),
     "encoder time text": ("[arm]", '[encoders]\ntime_offset_s = "late"\n[arm]',
                           ["[encoders]", "time_offset_s", "number"]),
+    # Integers beyond a double's range (the fuzz tests' find: a TypeError from np.isfinite).
+    "huge diameter": ("diameter_mm = 25.0\nhsv_ranges = [[[0,",
+                      "diameter_mm = " + HUGE + "\nhsv_ranges = [[[0,",
+                      ["markers[2]", "diameter_mm", "number", "..."]),
+    "huge link": ("[350.0, 260.0]", "[350.0, " + HUGE + "]", ["link_lengths_mm", "two"]),
+    "huge limit": ("link_lengths_mm = [350.0, 260.0]",
+                   "link_lengths_mm = [350.0, 260.0]\njoint_limits_deg = [[-90, 90], [-1, " + HUGE + "]]",
+                   ["[arm]", "joint 2"]),
+    "huge hue": ("[179, 255, 255]", "[" + HUGE + ", 255, 255]",
+                 ["markers[2].hsv_ranges[1][1]", "whole"]),
+    "huge board_to_world": ("[[1.0, 0.0, -120.0], [0.0, -1.0, 300.0]]",
+                            "[[1.0, 0.0, -120.0], [0.0, -1.0, " + HUGE + "]]",
+                            ["[calibration.plane]", "board_to_world", "2x3"]),
+    "huge squares": ("squares = [7, 5]", "squares = [7, " + HUGE + "]",
+                     ["[calibration.intrinsics]", "squares"]),
+    "huge offset": ("[arm]", "[encoders]\noffset_deg = [2.0, " + HUGE + "]\n[arm]",
+                    ["[encoders]", "offset_deg"]),
+    "huge fps": ("fps = 2.0", "fps = " + HUGE, ["[camera]", "fps", "number"]),
 }
 
 

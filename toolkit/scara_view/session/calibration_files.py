@@ -34,6 +34,10 @@ from .errors import SessionError
 _OPENCV4_HEADER = re.compile(r"\A\s*%YAML:\d\.\d[^\n]*\n")
 
 
+#: The largest image side a calibration may be for (pixels): no camera comes near it, and a
+#: size beyond it is a broken file, not a camera.
+MAX_IMAGE_SIDE = 1_000_000
+
 #: ``dt`` of a one-channel matrix: OpenCV's type letters (``d`` double, ``f`` float, ``i``
 #: int, ...), optionally with a count of 1.
 _ONE_CHANNEL = re.compile(r"1?[a-zA-Z]")
@@ -151,8 +155,9 @@ def _size(doc, path, key) -> int:
     if key not in doc or doc[key] is None:
         raise SessionError(path, f"missing required field '{key}'")
     v = doc[key]
-    if not (isinstance(v, int) and not isinstance(v, bool)) or v <= 0:
-        raise SessionError(path, f"'{key}' must be a positive integer (pixels)")
+    if not (isinstance(v, int) and not isinstance(v, bool)) or not 0 < v <= MAX_IMAGE_SIDE:
+        raise SessionError(path, f"'{key}' must be a positive integer (pixels) up to "
+                           f"{MAX_IMAGE_SIDE}")
     return v
 
 

@@ -6,7 +6,9 @@ so a user can fix a hand-written manifest from the message alone.
 
 from __future__ import annotations
 
+import math
 import re
+import reprlib
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -126,23 +128,42 @@ class Manifest:
         return tuple(m.name for m in self.markers)
 
 
+#: User values in error messages, cut to a readable length (a 400-digit number, a long list).
+_SHOWN = reprlib.Repr()
+_SHOWN.maxstring, _SHOWN.maxlong, _SHOWN.maxother = 60, 40, 60
+_SHOWN.maxlist = _SHOWN.maxdict = _SHOWN.maxtuple = 6
+
+
+def _shown(value) -> str:
+    return _SHOWN.repr(value)
+
+
+def _real(x) -> bool:
+    """Whether a TOML value is a finite number that a float holds (not a bool, not an integer
+    beyond a double's range)."""
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        return False
+    try:
+        return math.isfinite(x)
+    except OverflowError:  # an integer too large for a float
+        return False
+
+
 def _num(path, d, key, where, *, positive=False, default=None, required=True):
     if key not in d:
         if required and default is None:
             raise SessionError(path, f"missing required field '{key}'", where)
         return default
     v = d[key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
-        raise SessionError(path, f"'{key}' must be a number, got {v!r}", where)
+    if not _real(v):
+        raise SessionError(path, f"'{key}' must be a number, got {_shown(v)}", where)
     if positive and v <= 0:
-        raise SessionError(path, f"'{key}' must be positive, got {v!r}", where)
+        raise SessionError(path, f"'{key}' must be positive, got {_shown(v)}", where)
     return float(v)
 
 
 def _pair(path, v, key, where, *, integer=False, positive=True):
-    ok = isinstance(v, list) and len(v) == 2 and all(
-        isinstance(x, (int, float)) and not isinstance(x, bool) for x in v
-    )
+    ok = isinstance(v, list) and len(v) == 2 and all(_real(x) for x in v)
     if ok and integer:
         ok = all(float(x).is_integer() for x in v)
     if ok and positive:
@@ -150,7 +171,7 @@ def _pair(path, v, key, where, *, integer=False, positive=True):
     if not ok:
         kind = "positive " if positive else ""
         kind += "integers" if integer else "numbers"
-        raise SessionError(path, f"'{key}' must be a list of two {kind}, got {v!r}", where)
+        raise SessionError(path, f"'{key}' must be a list of two {kind}, got {_shown(v)}", where)
     return (int(v[0]), int(v[1])) if integer else (float(v[0]), float(v[1]))
 
 
@@ -159,13 +180,12 @@ def _joint_limits(path, v):
     where = "[arm]"
     msg = "'joint_limits_deg' must be [[lo1, hi1], [lo2, hi2]] in degrees"
     if not (isinstance(v, list) and len(v) == 2):
-        raise SessionError(path, msg + f", got {v!r}", where)
+        raise SessionError(path, msg + f", got {_shown(v)}", where)
     out = []
     for j, pair in enumerate(v, start=1):
-        ok = isinstance(pair, list) and len(pair) == 2 and all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) and np.isfinite(x) for x in pair)
+        ok = isinstance(pair, list) and len(pair) == 2 and all(_real(x) for x in pair)
         if not ok:
-            raise SessionError(path, msg + f"; joint {j} is {pair!r}", where)
+            raise SessionError(path, msg + f"; joint {j} is {_shown(pair)}", where)
         lo, hi = float(pair[0]), float(pair[1])
         if not (-180.0 <= lo < hi <= 180.0):
             raise SessionError(path, f"'joint_limits_deg' of joint {j} must satisfy "
@@ -177,18 +197,17 @@ def _joint_limits(path, v):
 def _hsv_ranges(path, v, where):
     msg = "'hsv_ranges' must be a list of [low, high] pairs of [H, S, V] (H 0-179, S and V 0-255)"
     if not isinstance(v, list) or not v:
-        raise SessionError(path, msg + f", got {v!r}", where)
+        raise SessionError(path, msg + f", got {_shown(v)}", where)
     out = []
     for i, rng in enumerate(v):
         if not (isinstance(rng, list) and len(rng) == 2):
-            raise SessionError(path, msg + f", got {rng!r}", f"{where}.hsv_ranges[{i}]")
+            raise SessionError(path, msg + f", got {_shown(rng)}", f"{where}.hsv_ranges[{i}]")
         triples = []
         for j, trip in enumerate(rng):
             if not (isinstance(trip, list) and len(trip) == 3 and all(
-                isinstance(x, (int, float)) and not isinstance(x, bool) and float(x).is_integer()
-                for x in trip
+                _real(x) and float(x).is_integer() for x in trip
             )):
-                raise SessionError(path, msg + f" of whole numbers, got {trip!r}",
+                raise SessionError(path, msg + f" of whole numbers, got {_shown(trip)}",
                                    f"{where}.hsv_ranges[{i}][{j}]")
             h, s, val = (int(x) for x in trip)
             if not (0 <= h <= 179 and 0 <= s <= 255 and 0 <= val <= 255):
@@ -217,7 +236,7 @@ def _dictionary(path, name, where):
     if not isinstance(name, str) or not name.startswith("DICT_") or not hasattr(cv2.aruco, name):
         known = sorted(n for n in dir(cv2.aruco) if n.startswith("DICT_"))
         raise SessionError(
-            path, f"unknown ArUco dictionary {name!r}; known: {', '.join(known)}", where
+            path, f"unknown ArUco dictionary {_shown(name)}; known: {', '.join(known)}", where
         )
     return name
 
@@ -228,7 +247,7 @@ def _target(path, d, where, *, plane: bool) -> TargetSpec:
     kind = d.get("kind")
     if kind not in TARGET_KINDS:
         raise SessionError(
-            path, f"'kind' must be one of {', '.join(TARGET_KINDS)}, got {kind!r}", where
+            path, f"'kind' must be one of {', '.join(TARGET_KINDS)}, got {_shown(kind)}", where
         )
     if "squares" not in d:
         raise SessionError(path, "missing required field 'squares'", where)
@@ -255,11 +274,12 @@ def _target(path, d, where, *, plane: bool) -> TargetSpec:
             m = d["board_to_world"]
             try:
                 b2w = np.asarray(m, dtype=np.float64)
-            except (TypeError, ValueError):
+            except (TypeError, ValueError, OverflowError):
                 b2w = None
             if b2w is None or b2w.shape != (2, 3) or not np.isfinite(b2w).all():
                 raise SessionError(
-                    path, f"'board_to_world' must be a 2x3 matrix of numbers, got {m!r}", where
+                    path, f"'board_to_world' must be a 2x3 matrix of numbers, got {_shown(m)}",
+                    where
                 )
             A = b2w[:, :2]
             if not np.allclose(A.T @ A, np.eye(2), atol=1e-3):
@@ -303,7 +323,8 @@ def load_manifest(path) -> Manifest:
     # A manifest without 'format' is read as format 1 (the only one so far).
     fmt = raw.get("format", FORMAT_VERSION)
     if isinstance(fmt, bool) or fmt != FORMAT_VERSION:
-        raise SessionError(path, f"format {fmt!r} is not supported (this reader knows format = 1)",
+        raise SessionError(path, f"format {_shown(fmt)} is not supported (this reader knows "
+                           "format = 1)",
                            "format")
 
     sess = raw.get("session", {})
@@ -315,7 +336,8 @@ def load_manifest(path) -> Manifest:
     model = cam.get("model", "fisheye")
     if model not in CAMERA_MODELS:
         raise SessionError(
-            path, f"'model' must be one of {', '.join(CAMERA_MODELS)}, got {model!r}", "[camera]"
+            path, f"'model' must be one of {', '.join(CAMERA_MODELS)}, got {_shown(model)}",
+            "[camera]"
         )
     fps = _num(path, cam, "fps", "[camera]", positive=True, required=False)
 
@@ -345,11 +367,12 @@ def load_manifest(path) -> Manifest:
             raise SessionError(path, "must be a table", where)
         role = m.get("role")
         if role not in ROLES:
-            raise SessionError(path, f"'role' must be one of {', '.join(ROLES)}, got {role!r}",
+            raise SessionError(path, f"'role' must be one of {', '.join(ROLES)}, got "
+                               f"{_shown(role)}",
                                where)
         name = m.get("name", role)  # a marker without a name is named after its role
         if not isinstance(name, str) or not _NAME_RE.match(name):
-            raise SessionError(path, f"'name' must match [a-z0-9_]+, got {name!r}", where)
+            raise SessionError(path, f"'name' must match [a-z0-9_]+, got {_shown(name)}", where)
         diameter = _num(path, m, "diameter_mm", where, positive=True)
         if "hsv_ranges" not in m:
             raise SessionError(path, "missing required field 'hsv_ranges'", where)
@@ -358,7 +381,7 @@ def load_manifest(path) -> Manifest:
             dpx = _pair(path, m["diameter_px"], "diameter_px", where)
             if not dpx[0] < dpx[1]:
                 raise SessionError(path, f"'diameter_px' must be [min, max] with min < max, got "
-                                   f"{m['diameter_px']!r}", where)
+                                   f"{_shown(m['diameter_px'])}", where)
         markers.append(MarkerSpec(name, role, diameter, _hsv_ranges(path, m["hsv_ranges"], where),
                                   dpx))
     counts = {role: sum(m.role == role for m in markers) for role in ROLES}
@@ -381,7 +404,8 @@ def load_manifest(path) -> Manifest:
             raise SessionError(path, "must be a table", "[frames]")
         video = fr.get("video")
         if video is not None and (not isinstance(video, str) or not video):
-            raise SessionError(path, f"'video' must be a file name, got {video!r}", "[frames]")
+            raise SessionError(path, f"'video' must be a file name, got {_shown(video)}",
+                               "[frames]")
 
     calib = raw.get("calibration", {})
     if not isinstance(calib, dict):
@@ -396,7 +420,7 @@ def load_manifest(path) -> Manifest:
 
     for key in ("name", "description"):
         if key in sess and not isinstance(sess[key], str):
-            raise SessionError(path, f"'{key}' must be text, got {sess[key]!r}", "[session]")
+            raise SessionError(path, f"'{key}' must be text, got {_shown(sess[key])}", "[session]")
     return Manifest(
         path=path,
         name=sess.get("name") or path.parent.name,
@@ -435,7 +459,7 @@ def _encoders(path, enc) -> tuple[tuple[float, float] | None, float | None]:
         offset = _pair(path, enc["offset_deg"], "offset_deg", "[encoders]", positive=False)
         if any(not np.isfinite(x) or abs(x) >= 180 for x in offset):
             raise SessionError(path, f"'offset_deg' must be two angles in (-180, 180) degrees, "
-                               f"got {enc['offset_deg']!r}", "[encoders]")
+                               f"got {_shown(enc['offset_deg'])}", "[encoders]")
     if "time_offset_s" in enc:
         time = _num(path, enc, "time_offset_s", "[encoders]")
     return offset, time
