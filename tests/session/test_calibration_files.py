@@ -96,17 +96,22 @@ BAD_CAMERA = {
 }
 
 
+def assert_camera_error(path, words):
+    """Reading `path` is a one-line SessionError naming the file and holding `words`."""
+    with pytest.raises(SessionError) as info:
+        read_camera(path)
+    msg = str(info.value)
+    assert path.name in msg and "\n" not in msg
+    for w in words:
+        assert w in msg, f"{w!r} not in {msg!r}"
+
+
 @pytest.mark.parametrize("case", list(BAD_CAMERA), ids=list(BAD_CAMERA))
 def test_bad_camera_yaml(tmp_path, case):
     old, new, words = BAD_CAMERA[case]
     assert old in CONTRACT_CAMERA_YAML
     (tmp_path / "camera.yaml").write_text(CONTRACT_CAMERA_YAML.replace(old, new))
-    with pytest.raises(SessionError) as info:
-        read_camera(tmp_path / "camera.yaml")
-    msg = str(info.value)
-    assert "camera.yaml" in msg and "\n" not in msg
-    for w in words:
-        assert w in msg, f"{w!r} not in {msg!r}"
+    assert_camera_error(tmp_path / "camera.yaml", words)
 
 
 @pytest.mark.parametrize("old, new, word", [
@@ -184,12 +189,7 @@ def test_fields_it_does_not_know_are_ignored_whatever_their_tags(tmp_path):
 ])
 def test_more_bad_camera_yaml(tmp_path, text, words):
     (tmp_path / "camera.yaml").write_text(text)
-    with pytest.raises(SessionError) as info:
-        read_camera(tmp_path / "camera.yaml")
-    msg = str(info.value)
-    assert "camera.yaml" in msg and "\n" not in msg
-    for w in words:
-        assert w in msg, f"{w!r} not in {msg!r}"
+    assert_camera_error(tmp_path / "camera.yaml", words)
 
 
 def test_not_utf8(tmp_path):
