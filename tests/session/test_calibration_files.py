@@ -196,3 +196,11 @@ def test_not_utf8(tmp_path):
     (tmp_path / "camera.yaml").write_bytes(CONTRACT_CAMERA_YAML.encode("utf-16"))
     with pytest.raises(SessionError, match="camera.yaml: not UTF-8 text"):
         read_camera(tmp_path / "camera.yaml")
+
+
+def test_a_huge_file_is_refused_before_it_is_read(tmp_path, monkeypatch):
+    from scara_view.session import calibration_files
+
+    monkeypatch.setattr(calibration_files, "MAX_FILE_BYTES", 1000)
+    (tmp_path / "camera.yaml").write_text(CONTRACT_CAMERA_YAML + "# padding\n" * 200)
+    assert_camera_error(tmp_path / "camera.yaml", ["bytes", "at most 1000"])

@@ -156,3 +156,16 @@ def test_frames_take_the_fast_decoder(monkeypatch):
     got, err = frames.decode(png.tobytes(), "a.png")
     assert err is None and calls == [1]
     np.testing.assert_array_equal(got, img)
+
+
+def test_an_exif_segment_after_other_segments_is_found():
+    """The header walk looks past APPn segments before Exif, as OpenCV's reader does."""
+    data = with_exif(scene(40, 64), 6)
+    at = data.index(b"\xff\xe1")  # Pillow writes APP0 (JFIF) then APP1 (Exif)
+    icc = b"ICC_PROFILE\x00" + bytes(3000)
+    app2 = b"\xff\xe2" + (len(icc) + 2).to_bytes(2, "big") + icc
+    moved = data[:at] + app2 + data[at:]
+    assert exif_orientation(moved) == 6 and decode_jpeg(moved) is None
+    got, err = frames.decode(moved, "moved.jpg")
+    assert err is None and got.shape[:2] == (64, 40)
+    np.testing.assert_array_equal(got, opencv(moved))

@@ -38,6 +38,9 @@ _OPENCV4_HEADER = re.compile(r"\A\s*%YAML:\d\.\d[^\n]*\n")
 #: size beyond it is a broken file, not a camera.
 MAX_IMAGE_SIDE = 1_000_000
 
+#: The largest calibration file read (bytes); OpenCV writes a few kilobytes.
+MAX_FILE_BYTES = 16 * 1024 * 1024
+
 #: ``dt`` of a one-channel matrix: OpenCV's type letters (``d`` double, ``f`` float, ``i``
 #: int, ...), optionally with a count of 1.
 _ONE_CHANNEL = re.compile(r"1?[a-zA-Z]")
@@ -48,6 +51,7 @@ class _Matrix(dict):
 
 
 def _yaml():
+    """A pure-Python safe YAML loader that knows OpenCV's matrix tag."""
     from ruamel.yaml import YAML
     from ruamel.yaml.constructor import SafeConstructor
     from ruamel.yaml.nodes import MappingNode, SequenceNode
@@ -81,6 +85,10 @@ def _load(path: Path) -> dict:
     if not path.is_file():
         raise SessionError(path, "file does not exist")
     try:
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise SessionError(path, f"is {size} bytes; a calibration file is a few kilobytes "
+                               f"(at most {MAX_FILE_BYTES} bytes are read)")
         data = path.read_bytes()
     except OSError as e:
         raise SessionError(path, f"cannot be read ({e.strerror})") from None

@@ -34,16 +34,47 @@ _EXIF = b"Exif\x00\x00"
 _ORIENTATION = 0x0112
 
 
+def _exif_segment(data: bytes) -> bool | None:
+    """Whether JPEG bytes have an Exif segment before their image data; None when their
+    segments cannot be followed (then Pillow looks).
+
+    JPEG's header is a run of segments, each ``FF``, a marker byte and, for most, a
+    two-byte length; Exif is an APP1 segment (``FF E1``) that starts ``Exif\\0\\0``, and the
+    image data starts at SOS (``FF DA``). Walking the few segments costs microseconds;
+    searching the whole file for ``Exif`` costs 0.2 ms a 1920x1440 frame.
+    """
+    i, n = 2, len(data)  # after SOI
+    while i + 4 <= n:
+        if data[i] != 0xFF:
+            return None
+        marker = data[i + 1]
+        if marker == 0xFF:  # fill byte
+            i += 1
+            continue
+        if marker in (0xDA, 0xD9):  # start of scan, end of image: no Exif before the image
+            return False
+        if 0xD0 <= marker <= 0xD8 or marker == 0x01:  # markers without a length
+            i += 2
+            continue
+        length = (data[i + 2] << 8) | data[i + 3]
+        if length < 2:
+            return None
+        if marker == 0xE1 and data[i + 4:i + 10] == _EXIF:
+            return True
+        i += 2 + length
+    return None
+
+
 def exif_orientation(data: bytes) -> int | None:
     """The Exif orientation of JPEG bytes: 1 when they have none, None when it cannot be read."""
-    if data.find(_EXIF) < 0:  # no Exif segment: nothing to rotate (the usual camera frame)
+    if _exif_segment(data) is False:  # the usual camera frame: nothing to turn
         return 1
-    from PIL import Image, UnidentifiedImageError  # Pillow comes with scikit-image
+    from PIL import Image  # Pillow comes with scikit-image
 
     try:
         with Image.open(io.BytesIO(data)) as im:
             value = im.getexif().get(_ORIENTATION, 1)
-    except (OSError, UnidentifiedImageError, ValueError, SyntaxError):
+    except Exception:  # unreadable, or too large for Pillow: OpenCV decides
         return None
     return value if isinstance(value, int) else None
 
