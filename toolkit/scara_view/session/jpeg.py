@@ -69,7 +69,7 @@ def exif_orientation(data: bytes) -> int | None:
     """The Exif orientation of JPEG bytes: 1 when they have none, None when it cannot be read."""
     if _exif_segment(data) is False:  # the usual camera frame: nothing to turn
         return 1
-    from PIL import Image  # Pillow comes with scikit-image
+    from PIL import Image  # declared; scikit-image needs Pillow too
 
     try:
         with Image.open(io.BytesIO(data)) as im:
