@@ -24,7 +24,7 @@ from .limb import lens_limb, not_a_circle
 from .merged import MERGED, has_corner, leaves_circle, separate
 from .shape import circularity, contour_centre, lens_circularity
 from .silhouette import pixel_rays, rough_cone
-from .smear import centre_blurred_or_not
+from .smear import smeared_centre
 
 RUN_ON_RETRY = (0.9, 0.6)
 #: A blob that runs on is regrown for `separate_merged` in a box this many times its size wide
@@ -126,7 +126,8 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
                     grow=(0.7, 0.3), open_px: int = 3, close_px: int = 5,
                     image: np.ndarray | None = None,
                     interior_edges=(False, False, False, False),
-                    camera=None, blobs: list | None = None) -> tuple[list[Candidate], str]:
+                    camera=None, blobs: list | None = None,
+                    marker_radius_px: float | None = None) -> tuple[list[Candidate], str]:
     """Find and measure the marker-like blobs of one colour in an HSV window.
 
     Steps: `colour.hsv_mask`, `clean_mask`, external contours; each blob that
@@ -170,6 +171,10 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
         whether it leaves its fitted circle (`Candidate.merged`): the places
         where a marker may be merged with something of its colour
         (`separate_merged`).
+    marker_radius_px : float, optional
+        The marker's apparent radius where it is looked for (the tracker's
+        prediction: `base.SearchHint.marker_radius_px`): a blob smeared by
+        motion is measured as a sphere of that size (`smear.smeared_centre`).
 
     Returns
     -------
@@ -249,11 +254,13 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
             fit = None
             if cone is not None and not_a_circle(camera, *cone):
                 fit = lens_limb(image, camera, *cone)
-            if fit is not None:
-                uv, r = fit["uv"], fit["radius_px"]
-            else:  # smeared by motion, or not (an elongated but sharp blob is an ellipse)
-                uv, r = centre_blurred_or_not(image, c.reshape(-1, 2).astype(np.float64) + off,
-                                              uv, r, camera=camera)
+            # Smeared by motion, or not (an elongated but sharp blob is an ellipse): the disc
+            # model is the silhouette through the lens where the lens draws no circle.
+            disc = None if fit is None else (fit["uv"], fit["radius_px"])
+            uv, r, share, _ = smeared_centre(image, c.reshape(-1, 2).astype(np.float64) + off,
+                                             uv, r, camera=camera, disc=disc,
+                                             expected_radius=marker_radius_px)
+            smear = share if share > 0.0 else None
         d = 2 * r
         if d < dmin:
             small += 1

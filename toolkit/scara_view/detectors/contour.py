@@ -219,13 +219,13 @@ class ContourDetector(Detector):
         cache = FrameCache(frame.image)
         hints = hints or {}
 
-        def search(win, spec):
+        def search(win, spec, size=None):
             h, w = win.shape
             blobs = [] if self.separate else None  # turned away as a whole: merged?
             if self.coarse > 1 and h * w > COARSE_MIN_PIXELS:
-                cands, why = self._coarse_to_fine(frame.image, cache, win, spec, known, blobs)
+                cands, why = self._coarse_to_fine(frame.image, cache, win, spec, known, blobs, size)
             else:
-                cands, why = self._measure(frame.image, cache, win, spec, blobs)
+                cands, why = self._measure(frame.image, cache, win, spec, blobs, size)
             return (*drop_out_of_view(cands, why, self.camera), blobs or [])
 
         def observe(name, got):
@@ -241,24 +241,25 @@ class ContourDetector(Detector):
                                              self.diameters[name], self.camera)
             return observation(name, *within_size(cands, why, self.diameters[name]))
 
-        return windowed_search(self, hints, markers, search, observe)
+        return windowed_search(self, hints, markers, search, observe, sized=True)
 
-    def _measure(self, image, cache, win: Window, spec, blobs=None) -> tuple[list[Candidate], str]:
+    def _measure(self, image, cache, win: Window, spec, blobs=None, size=None
+                 ) -> tuple[list[Candidate], str]:
         return find_candidates(
             cache.hsv(win), spec.hsv_ranges, win.offset, diameter_px=self.diameter_px,
             min_area=self.min_area, min_circularity=self.min_circularity, centre=self.centre,
             grow=self.grow, open_px=self.open_px, close_px=self.close_px, image=image,
             interior_edges=win.interior_edges(self.image_size), camera=self.camera,
-            blobs=blobs)
+            blobs=blobs, marker_radius_px=size)
 
-    def _coarse_to_fine(self, image, cache, win: Window, spec, known=(), blobs=None
+    def _coarse_to_fine(self, image, cache, win: Window, spec, known=(), blobs=None, size=None
                         ) -> tuple[list[Candidate], str]:
         """Large windows: colour blobs found on a subsampled copy, each measured at full
         scale (`search.coarse_to_fine`), but those on a `known` blob."""
         return coarse_to_fine(cache, win, spec.hsv_ranges, self.coarse, self.diameter_px,
                               self.min_area,
-                              lambda sub: self._measure(image, cache, sub, spec, blobs), known,
-                              large=blobs is not None)
+                              lambda sub: self._measure(image, cache, sub, spec, blobs, size),
+                              known, large=blobs is not None)
 
 
 #: The shallower regrowth tried when a blob runs on (a marker touching a darker thing of its hue).

@@ -232,7 +232,8 @@ def on_known(uv, known: Sequence[KnownBlob], hit: list) -> bool:
     return bool(on)
 
 
-def windowed_search(det: Detector, hints, markers, search, observe) -> dict[str, MarkerObservation]:
+def windowed_search(det: Detector, hints, markers, search, observe, sized: bool = False
+                    ) -> dict[str, MarkerObservation]:
     """Search each requested marker in its window, once per (window, colour).
 
     Base and elbow share a colour: when their windows coincide (both searched
@@ -249,6 +250,10 @@ def windowed_search(det: Detector, hints, markers, search, observe) -> dict[str,
         ``search(window, spec) -> result``.
     observe : callable
         ``observe(name, result) -> MarkerObservation``.
+    sized : bool
+        Call ``search(window, spec, marker_radius_px)`` with the marker's apparent radius
+        where its hint lies (`base.SearchHint.marker_radius_px`, None without one): markers
+        of one colour whose windows coincide share the search only when that is the same too.
     """
     done: dict[tuple, object] = {}
     out = {}
@@ -260,8 +265,12 @@ def windowed_search(det: Detector, hints, markers, search, observe) -> dict[str,
             out[name] = MarkerObservation.miss(name, why)
             continue
         key = (win.x0, win.y0, win.x1, win.y1, spec.hsv_array().tobytes())
+        if sized:
+            hint = (hints or {}).get(name)
+            size = None if hint is None else getattr(hint, "marker_radius_px", None)
+            key += (size,)
         if key not in done:
-            done[key] = search(win, spec)
+            done[key] = search(win, spec, size) if sized else search(win, spec)
         out[name] = observe(name, done[key])
     return out
 

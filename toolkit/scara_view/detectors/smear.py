@@ -1,11 +1,26 @@
 """A sphere smeared by motion during the exposure: seen, and measured at mid-exposure.
 
-Whether a blob is smeared is a matter of degree (its axis ratio, how soft its
-edge is along the long axis), and a blob on the fence must not get one of two
-centres a pixel apart by the last bit of a float, which differs between builds
-of numpy and OpenCV: `centre_blurred_or_not` gives the smear model's centre a
-share that rises from 0 to 1 across a band about each threshold
-(`SMEAR_BAND`, `EDGE_BAND`) and blends the two models' centres in between.
+A sphere of radius ``R`` that moves ``b`` pixels during the exposure leaves a
+capsule (a stadium): across the motion its edge is as sharp as a still
+sphere's, along it the marker's share of each pixel falls linearly over
+``b |cos psi|`` pixels (``psi`` the angle between the ray from the centre and
+the motion). `ramp_smear` measures that ramp on rays from the blob's centre
+and fits ``b`` and the direction to it (`fit_ramps`): the smear as the edge
+shows it. The blob's mask says little: its axis ratio and second moments
+(`motion_smear`) are those of the sphere's shading and of the link it sits on
+as much as of the motion (on the jumps session of `benchmarks/beyond.py` a
+still elbow's moments give "smears" of 7-19 px, and a tip smeared 10 px an
+axis ratio of 1.04, `benchmarks/smear_errors.py`).
+
+Whether a blob is smeared is a matter of degree, and a blob on the fence must
+not get one of two centres a pixel apart by the last bit of a float, which
+differs between builds of numpy and OpenCV: `smeared_centre` gives the smear
+model's centre a share that rises from 0 to 1 across a band of smear lengths
+(`SMEAR_BAND_PX`; below it the limb fit is the better one, above it the
+mid-exposure fit) and blends the two models' centres in between. Where the
+ramps cannot be measured (too few rays with a clean edge against a brighter
+background), the older test decides: the axis ratio (`SMEAR_BAND`) and the
+edge's softness (`EDGE_BAND`).
 """
 
 from __future__ import annotations
@@ -15,6 +30,7 @@ import numpy as np
 
 from .circle import (
     edge_sharpness,
+    fit_circle,
     fit_circle_consensus,
     limb_points,
     sphere_centre_pixel,
@@ -26,6 +42,31 @@ SMEAR_RATIO = 1.08
 SMEAR_BAND = (1.06, 1.10)
 #: Edge ratios (`edge_softness`) over which the smear model's share falls from 1 to 0.
 EDGE_BAND = (0.55, 0.65)
+#: Smear lengths (px, `ramp_smear`) over which the smear model's share of the centre rises from 0
+#: to 1. On the jumps session of `benchmarks/beyond.py` the limb fit is the better centre of a
+#: sphere smeared less than 2-3 px (median 0.06 px against the mid-exposure fit's 0.10 on the tip),
+#: the mid-exposure fit of one smeared more (0.09 against 0.69 px at 5-9 px); a still sphere's
+#: ramps read 1-3 px (`benchmarks/smear_errors.py`).
+SMEAR_BAND_PX = (2.5, 4.0)
+#: `SMEAR_BAND_PX` where the lens draws the sphere further than `limb.NOT_A_CIRCLE_PX` from a
+#: circle: its silhouette through the lens is the disc model there, which a circle through the
+#: smear's edge does not beat on short smears (on the 165-degree session of `benchmarks/beyond.py`
+#: a tip smeared 3.3 px: 0.08 px off through the lens, 0.6 px as a smear; on the hard session the
+#: silhouette of a tip smeared 11-30 px was 2-5 px off).
+LENS_SMEAR_BAND_PX = (3.5, 6.0)
+#: A smear at least this many times the sphere's radius long is fitted from several starts and
+#: the fit of the sphere's size kept (`smeared_centre`).
+LONG_SMEAR = 0.5
+#: `ramp_smear` measures spheres of this radius (px) or more: on smaller ones a still sphere's
+#: ramps read 2-3.5 px (12 px spheres on a textured background, JPEG 90), as a smear would.
+RAMP_MIN_RADIUS_PX = 8.0
+#: `ramp_widths`: a ray counts when its colours between the 75 % and 25 % points of the ramp lie
+#: within this share of the marker-to-background distance of the line between the two (a mix of
+#: the two, not a third colour: a dark link, a shadow).
+MIX_RESIDUAL = 0.25
+#: `ramp_widths`: a ray counts where the marker's shading moves its colour towards the background's
+#: by less than this (the ``a`` scale, per unit of darkening).
+SHADE_KAPPA = 0.5
 
 
 def motion_smear(outline, min_ratio: float = SMEAR_RATIO
@@ -99,20 +140,196 @@ def edge_softness(image, centre, radius, length, angle) -> float:
     return float(max(front, back) / sides)
 
 
+def ramp_widths(image, centre, radius: float, band, n_rays: int = 48, step: float = 0.5,
+                min_contrast: float = 12.0) -> tuple[np.ndarray, np.ndarray]:
+    """How wide the marker-to-background ramp of a blob's edge is along each ray (px).
+
+    Along each of `n_rays` rays from `centre`, across the rough edge at
+    `radius` (within `band`), the colours are projected on the line from the
+    marker's colour to the background's, both fitted as straight lines in
+    ``r`` inside and outside the band (as `circle.limb_points` does): ``a(r)``
+    is the marker's share of the pixel, 1 on the marker, 0 off it. The width
+    is the distance from its 75 % point to its 25 % point about the one place
+    it crosses 1/2. For a sphere smeared ``b`` px along ``phi`` it is about
+    ``sqrt(w0^2 + (b cos(theta - phi) / 2)^2)``, ``w0`` the lens's own blur.
+
+    A ray counts only where the ramp can be nothing but a mix of the two: its
+    colours lie within `MIX_RESIDUAL` of the line between them, and the
+    marker's shading, which darkens it towards its limb (``k M``, ``k < 1``),
+    moves it towards the background by less than `SHADE_KAPPA` ``(1 - k)``
+    on the ``a`` scale (``kappa = M . (M - B) / |M - B|^2``): against a dark
+    link behind (kappa 1.2 for the simulator's green and red on black), a
+    shaded limb reads as a soft edge; against its pale table kappa is below 0.
+
+    Returns the rays' angles and widths (NaN where a ray does not count).
+    """
+    from .circle import _line_fits, _line_values, sample_bilinear
+
+    img = np.asarray(image)
+    if img.ndim == 2:
+        img = img[..., None]
+    h, w = img.shape[:2]
+    c = np.asarray(centre, dtype=np.float64).ravel()
+    R = float(radius)
+    theta = np.arange(n_rays) * (2 * np.pi / n_rays)
+    dirs = np.column_stack([np.cos(theta), np.sin(theta)])
+    band = float(band)
+    base = float(np.clip(R / 5.0, 1.5, 4.0))
+    reach = band + base
+    widths = np.full(n_rays, np.nan)
+    if not R > reach:
+        return theta, widths
+    off = np.arange(-reach, reach + 1e-9, step)
+    r = R + off[None, :]
+    u = c[0] + dirs[:, 0:1] * r
+    v = c[1] + dirs[:, 1:2] * r
+    inside_img = ((u >= 0) & (u <= w - 1) & (v >= 0) & (v <= h - 1)).all(axis=1)
+    prof = sample_bilinear(img, u, v)
+    o = np.broadcast_to(off[None, :], (n_rays, len(off)))
+    inner, outer = o <= -band, o >= band
+    lines = _line_fits(off, prof, np.stack([inner, outer]))
+    M, B = _line_values(lines, off, 0), _line_values(lines, off, 1)   # (n_rays, L, C)
+    d = M - B
+    dd = np.maximum((d * d).sum(axis=2), 1e-9)
+    a = ((prof - B) * d).sum(axis=2) / dd
+    res = np.sqrt(((prof - B - a[..., None] * d) ** 2).sum(axis=2) / dd)
+    k0 = int(np.searchsorted(off, 0.0))
+    M0, B0 = M[:, k0], B[:, k0]
+    ok = inside_img & (np.sqrt(dd[:, k0]) >= min_contrast)
+    # How far the marker's shading (k M, k < 1) moves a towards the background: (1 - k) kappa.
+    kappa = (M0 * (M0 - B0)).sum(axis=1) / dd[:, k0]
+    ok &= kappa < SHADE_KAPPA
+    mid = np.abs(o) <= band
+    above = a >= 0.5
+    cross = above[:, :-1] & ~above[:, 1:] & mid[:, :-1] & mid[:, 1:]
+    ok &= cross.sum(axis=1) == 1
+    k = np.argmax(cross, axis=1)
+    idx = np.arange(len(off))[None, :]
+    hi = (a >= 0.75) & (idx <= k[:, None]) & mid
+    lo = (a <= 0.25) & (idx > k[:, None]) & mid
+    ok &= hi.any(axis=1) & lo.any(axis=1)
+    i75 = len(off) - 1 - np.argmax(hi[:, ::-1], axis=1)
+    i25 = np.argmax(lo, axis=1)
+    span = (idx >= i75[:, None]) & (idx <= i25[:, None])
+    ok &= np.where(span, res, 0.0).max(axis=1) <= MIX_RESIDUAL
+    ok &= (i75 < len(off) - 1) & (i25 > 0)
+    rows = np.arange(n_rays)
+    i75c, i25c = np.clip(i75, 0, len(off) - 2), np.clip(i25, 1, len(off) - 1)
+    a75, a75n = a[rows, i75c], a[rows, i75c + 1]
+    a25p, a25 = a[rows, i25c - 1], a[rows, i25c]
+    r75 = off[i75c] + (a75 - 0.75) / np.maximum(a75 - a75n, 1e-9) * step
+    r25 = off[i25c - 1] + (a25p - 0.25) / np.maximum(a25p - a25, 1e-9) * step
+    widths[ok] = (r25 - r75)[ok]
+    return theta, widths
+
+
+def fit_ramps(theta, widths, max_length: float, min_rays: int = 12, cap_px: float = 1.0,
+              end_deg: float = 35.0, min_end_rays: int = 2, min_side_rays: int = 3
+              ) -> tuple[float, float] | None:
+    """A smear's length and direction from its edge's ramp widths (`ramp_widths`), or None.
+
+    Fits ``width = sqrt(w0^2 + (b cos(theta - phi) / 2)^2)``, ``w0^2`` the
+    median of what each ray's squared width leaves, by the sum of each ray's misfit capped
+    at `cap_px` (a ray grazing a link counts as one miss, not as its size):
+    over a grid of directions (6 degrees) and lengths (0.5 px, up to
+    `max_length`), then finer about the best (1.5 degrees, 0.125 px). None
+    when fewer than `min_rays` rays count, or when either end of the motion
+    has fewer than `min_end_rays` rays within `end_deg` of it: a ramp seen at
+    one end only may be anything soft on that side. No smear (length 0) when
+    either end is not softer than the sharper side (their median widths, a
+    side seen on `min_side_rays` rays at least) by half of what the fit gives
+    them.
+    """
+    ok = np.isfinite(widths)
+    if ok.sum() < min_rays:
+        return None
+    th, w = np.asarray(theta, dtype=np.float64)[ok], np.asarray(widths, dtype=np.float64)[ok]
+    w2 = w * w
+
+    def best(phis, bs):
+        c2 = np.cos(th[None, :] - phis[:, None]) ** 2                      # (P, N)
+        q = 0.25 * bs[None, :, None] ** 2 * c2[:, None, :]                 # (P, B, N)
+        w0sq = np.maximum(np.median(w2 - q, axis=2), 0.0)[..., None]
+        cost = np.minimum(np.abs(np.sqrt(w0sq + q) - w), cap_px).sum(axis=2)
+        i, j = np.unravel_index(int(np.argmin(cost)), cost.shape)
+        return float(phis[i]), float(bs[j])
+
+    top = max(float(max_length), 1.0)
+    phi, b = best(np.radians(np.arange(0.0, 180.0, 6.0)), np.arange(0.0, top + 1e-9, 0.5))
+    phi, b = best(phi + np.radians(np.arange(-4.5, 4.6, 1.5)),
+                  np.clip(b + np.arange(-0.5, 0.51, 0.125), 0.0, top))
+    phi = float(phi % np.pi)
+    dev = np.abs((th - phi + np.pi) % (2 * np.pi) - np.pi)
+    near = np.radians(end_deg)
+    front, back = dev < near, dev > np.pi - near
+    if min(front.sum(), back.sum()) < min_end_rays:
+        return None
+    # The sides: the rays across the motion, on either side (one may be shaded).
+    across = (th - phi) % (2 * np.pi)
+    left, right = np.abs(across - np.pi / 2) < near, np.abs(across - 1.5 * np.pi) < near
+    sides = [float(np.median(w[k])) for k in (left, right) if k.sum() >= min_side_rays]
+    if b > 0.0 and sides:
+        # Each end must be softer than the sharper side by half what the fit says at least: a
+        # few wide rays on one side (a textured background, a link's edge) are not a smear.
+        w0 = min(sides)
+        want = 0.5 * (np.sqrt(w0 * w0 + 0.25 * b * b) - w0)
+        if min(np.median(w[front]), np.median(w[back])) - w0 < want:
+            return 0.0, phi
+    return b, phi
+
+
+def ramp_smear(image, centre, radius: float, longest: float = 0.0) -> tuple[float, float] | None:
+    """A blob's smear ``(length, angle)`` (px, radians) from its edge's ramps, or None.
+
+    `ramp_widths` in a band of ``clip(R / 5, 1.5, 4) + 0.3 R`` about the edge
+    and `fit_ramps`. A smear too long for that band (its ramp would not fit
+    in it: as `fit_ramps` measures it, or, where it cannot tell, as long as
+    `longest`, the outline's own elongation) is measured again in one that
+    holds it, up to ``0.6 R`` (the marker's colour is then fitted from a few
+    pixels off its centre); where that one cannot tell, the first stands.
+    None when the ramps cannot tell (`fit_ramps`).
+    """
+    R = float(radius)
+    if not (np.isfinite(R) and R >= RAMP_MIN_RADIUS_PX) or not np.all(np.isfinite(centre)):
+        return None
+    base = float(np.clip(R / 5.0, 1.5, 4.0))
+    band = base + 0.3 * R
+    got = fit_ramps(*ramp_widths(image, centre, R, band), 2.0 * R)
+    if got is None and longest > 2.0 * band:
+        wider = min(base + 0.5 * float(longest) + 2.0, base + 0.6 * R)
+        if wider > band + 0.5:
+            got = fit_ramps(*ramp_widths(image, centre, R, wider), 2.0 * R)
+    return got
+
+
 def _ramp(x: float, lo: float, hi: float) -> float:
     """0 below `lo`, 1 above `hi`, linear between."""
     return float(np.clip((x - lo) / (hi - lo), 0.0, 1.0))
 
 
-def smear_share(image, outline) -> tuple[float, tuple | None]:
-    """The smear model's share of a blob's centre (0-1) and the smear (`motion_smear`'s tuple).
+def smear_share(image, outline, radius: float | None = None, fallback: bool = True,
+                band_px=SMEAR_BAND_PX) -> tuple[float, tuple | None]:
+    """The smear model's share of a blob's centre (0-1) and the smear ``(centre, radius, length,
+    angle)`` (`refine_blurred`'s start), or ``(0, None)``.
 
-    The product of two ramps: the axis ratio across `SMEAR_BAND` (rising) and
-    `edge_softness` across `EDGE_BAND` (falling; an edge that cannot be judged
-    counts as soft, as in `edge_is_smeared`). 0 and None for a round blob.
+    The smear as its edge's ramps show it (`ramp_smear`, about the centre of
+    the blob's outline, at `radius`, default the outline's half-width): the
+    share rises across `band_px` (`SMEAR_BAND_PX`) of its length. Where the ramps cannot
+    tell, the older test: the product of two ramps, the axis ratio across
+    `SMEAR_BAND` (rising) and `edge_softness` across `EDGE_BAND` (falling;
+    an edge that cannot be judged counts as soft, as in `edge_is_smeared`),
+    with the outline's moments as the smear; not with `fallback` False (an
+    outline that the lens draws elongated: its axis ratio is the lens's).
     """
     m = _smear_moments(outline)
     if m is None:
+        return 0.0, None
+    R = m[2] if radius is None or not np.isfinite(radius) or radius <= 0 else float(radius)
+    seen = ramp_smear(image, m[1], R, longest=m[3] if m[0] >= SMEAR_BAND[1] else 0.0)
+    if seen is not None:
+        w = _ramp(seen[0], *band_px)
+        return w, ((m[1], R, seen[0], seen[1]) if w > 0.0 else None)
+    if not fallback:
         return 0.0, None
     w = _ramp(m[0], *SMEAR_BAND)
     if w == 0.0:
@@ -124,27 +341,67 @@ def smear_share(image, outline) -> tuple[float, tuple | None]:
     return w, (smear if w > 0.0 else None)
 
 
-def centre_blurred_or_not(image, outline, uv, radius, camera=None) -> tuple[np.ndarray, float]:
-    """A blob's centre and radius: `refine_blurred` if it is smeared, `limb.refine_limb` if not.
+def smeared_centre(image, outline, uv, radius, camera=None, expected_radius: float | None = None,
+                   disc=None) -> tuple[np.ndarray, float, float, tuple | None]:
+    """A blob's centre and radius, the smear model's share of them and the smear.
 
-    Between the two (`smear_share` strictly between 0 and 1) both are measured and
-    blended by the share, so that the centre moves continuously with the blob's
-    shape: a blob on a threshold is not put a pixel one way or the other by the
-    last bits of a float. `uv`, `radius` are the rough start for `refine_limb`.
+    The disc model's centre (`limb.refine_limb` from the rough start `uv`,
+    `radius`, or `disc`, a ``(centre, radius)`` measured already: the
+    silhouette through the lens), then `smear_share` at the sphere's radius
+    (`expected_radius`, the marker's apparent size where it lies, when known:
+    `base.SearchHint.marker_radius_px`). Smeared (share 1), the centre is
+    `refine_blurred`'s; between the two models both are blended by the share,
+    so that the centre moves continuously with the blob's shape: a blob on a
+    threshold is not put a pixel one way or the other by the last bits of a
+    float. Returns ``(centre, radius, share, smear)``, the smear ``(centre,
+    radius, length, angle)`` or None.
+
+    With the sphere's size known, a smear is fitted from two starts (the
+    outline's centre and the disc model's) and with two smears where the
+    outline is elongated (the ramps' and the outline's moments'), and the fit
+    whose circle is the sphere's size (less the flat of ``b^2 / 32 R``) is
+    kept: on a long smear (15-30 px on the hard session of
+    `benchmarks/beyond.py`) a fit that one side's edge pulls off (a dark link
+    behind) is a larger circle (28 px for 24), and was 9 px off.
     """
     from .limb import refine_limb
 
-    w, smear = smear_share(image, outline)
-    if w >= 1.0:
-        return refine_blurred(image, *smear, camera=camera)
-    c, r, _ = refine_limb(image, uv, radius, camera=camera)
+    if disc is None:
+        c, r, _ = refine_limb(image, uv, radius, camera=camera)
+    else:
+        c, r = disc
+    c, r = np.asarray(c, dtype=np.float64), float(r)
+    known = expected_radius is not None and np.isfinite(expected_radius) and expected_radius > 0
+    R = float(expected_radius) if known else None
+    # Where the lens draws the sphere elongated, the outline's elongation says nothing of a smear.
+    w, smear = smear_share(image, outline, fallback=disc is None,
+                           band_px=SMEAR_BAND_PX if disc is None else LENS_SMEAR_BAND_PX)
     if w <= 0.0:
-        return c, r
+        return c, r, 0.0, None
     cs, rs = refine_blurred(image, *smear, camera=camera)
-    return (1.0 - w) * np.asarray(c, float) + w * np.asarray(cs, float), (1.0 - w) * r + w * rs
+    if known and smear[2] >= LONG_SMEAR * R:
+        fits = [(cs, rs, smear[2])]
+        m = _smear_moments(outline)
+        shapes = [smear[2:]]
+        if m is not None and m[0] >= SMEAR_BAND[0] and not np.allclose(m[3:], smear[2:]):
+            shapes.append(m[3:])
+        tries = [(start, *shape) for shape in shapes for start in (smear[0], c)][1:]  # 1st: above
+        for start, length, angle in tries:
+            fits.append((*refine_blurred(image, start, R, length, angle, camera=camera), length))
+        cs, rs, _ = min(fits, key=lambda f: abs(f[1] - (R - f[2] ** 2 / (32.0 * R))))
+    cs = np.asarray(cs, dtype=np.float64)
+    if w >= 1.0:
+        return cs, float(rs), 1.0, smear
+    return (1.0 - w) * c + w * cs, float((1.0 - w) * r + w * rs), w, smear
 
 
-def refine_blurred(image, centre, radius, length, angle, camera=None, rounds: int = 2
+def centre_blurred_or_not(image, outline, uv, radius, camera=None) -> tuple[np.ndarray, float]:
+    """A blob's centre and radius: `refine_blurred` if it is smeared, `limb.refine_limb` if not,
+    blended between (`smeared_centre` without its share)."""
+    return smeared_centre(image, outline, uv, radius, camera)[:2]
+
+
+def refine_blurred(image, centre, radius, length, angle, camera=None, rounds: int = 3
                    ) -> tuple[np.ndarray, float]:
     """The centre of a motion-blurred sphere: the middle of its exposure.
 
@@ -154,8 +411,12 @@ def refine_blurred(image, centre, radius, length, angle, camera=None, rounds: in
     across the motion). So the edge is taken where the colour is half
     marker, half background (`circle.limb_points` with ``edge='mix'``), its
     band widened along the motion to span the smear, ``band + (b/2)|cos psi|``,
-    and a circle fitted by consensus; then the cone's centre through the lens
-    when the camera is known.
+    and a circle fitted by consensus, then refitted by least squares to the
+    points within 2.5 of their spread (`fit_circle_inliers`); then the cone's
+    centre through the lens when the camera is known. (On a smeared sphere
+    the edge points scatter by 0.3-0.8 px; the consensus circle alone, which
+    keeps those within 0.5 px of the best triple's, moved by up to 0.6 px
+    from one round to the next on the jumps session's smears of 5-13 px.)
     """
     c, r = np.asarray(centre, dtype=np.float64), float(radius)
     n = 48
@@ -170,13 +431,35 @@ def refine_blurred(image, centre, radius, length, angle, camera=None, rounds: in
             break
         try:
             c2, r2, _, k2 = fit_circle_consensus(found)
+            c2, r2, k2 = fit_circle_inliers(found, c2, r2, k2)
         except ValueError:
             break
         if not np.isfinite(c2).all() or np.hypot(*(c2 - c)) > max(2.0, 0.5 * r + 0.5 * length):
             break
+        moved = np.hypot(*(c2 - c))
         c, r, pts, kept = c2, r2, found, k2
+        if moved < 0.05:
+            break
     if camera is not None and pts is not None:
         cone = sphere_centre_pixel(camera, pts[kept])
         if cone is not None and np.hypot(*(cone - c)) < 0.25 * r + 1.0:
             c = cone
     return c, r
+
+
+def fit_circle_inliers(points, centre, radius, kept, spread: float = 2.5, floor_px: float = 1.0,
+                       min_points: int = 12, rounds: int = 2):
+    """A circle refitted by least squares to the points within ``max(floor_px, spread * s)`` of
+    it, ``s`` the robust spread (1.4826 MAD) of their distances to it; ``(centre, radius,
+    kept)``, the input's where fewer than `min_points` would be left."""
+    p = np.asarray(points, dtype=np.float64)
+    c, r, k = np.asarray(centre, dtype=np.float64), float(radius), kept
+    for _ in range(rounds):
+        res = np.hypot(*(p - c).T) - r
+        s = 1.4826 * float(np.median(np.abs(res - np.median(res))))
+        new = np.abs(res) <= max(floor_px, spread * s)
+        if new.sum() < min_points:
+            break
+        c, r, _ = fit_circle(p[new])
+        k = new
+    return c, r, k
