@@ -36,3 +36,35 @@ def detector(markers, **kw):
 
     kw.setdefault("diameter_px", (10, 80))
     return ContourDetector(markers, SIZE, **kw)
+
+
+#: The simulator's green (its manifest's ``hsv_ranges``), as `find_candidates` takes it.
+SIM_GREEN = np.array([[[40, 70, 45], [85, 255, 255]]], np.uint8)
+
+
+def smeared_sphere(truth, angle, seed, size=(200, 160), length=14.0, radius=17.0):
+    """A sphere (34 px across by default) smeared `length` px along `angle` (15 poses
+    averaged) on a textured background, grey noise 2: its mid-exposure centre is `truth`."""
+    from scara_view.detectors.synthetic import GREEN_BGR, Sphere, render_frame, textured_background
+
+    streak = np.array([np.cos(angle), np.sin(angle)]) * length
+    bg = textured_background(size, seed=seed)
+    acc = np.zeros_like(bg)
+    taus = np.linspace(-0.5, 0.5, 15)
+    for tau in taus:
+        acc += render_frame(size, [Sphere(tuple(np.asarray(truth) + tau * streak), radius,
+                                          GREEN_BGR)],
+                            seed=seed, noise=0.0, background=bg).astype(np.float32)
+    img = np.clip(acc / len(taus) + np.random.default_rng(seed).normal(0, 2, acc.shape), 0, 255)
+    return img.astype(np.uint8)
+
+
+def green_outline(img, ranges=SIM_GREEN):
+    """The outer contour (pixel centres, ``(N, 2)`` float) of the largest blob of `ranges`."""
+    import cv2
+
+    from scara_view.detectors.colour import hsv_mask, to_hsv
+
+    cs, _ = cv2.findContours(hsv_mask(to_hsv(img), ranges), cv2.RETR_EXTERNAL,
+                             cv2.CHAIN_APPROX_NONE)
+    return max(cs, key=cv2.contourArea).reshape(-1, 2).astype(np.float64)

@@ -1,4 +1,7 @@
-"""Sphere centres through the lens: the silhouette fitted as the 165-degree fisheye draws it."""
+"""Sphere centres through the lens: the silhouette fitted as the 165-degree fisheye draws it.
+
+(Motion-smeared spheres are in test_smear.py.)
+"""
 
 import numpy as np
 import pytest
@@ -9,7 +12,8 @@ from scara_view.detectors.silhouette import cone_outline, fit_cone, fit_cone_con
 from scara_view.detectors.synthetic import GREEN_BGR, LensSphere, render_frame
 from scara_view.simulate.rig import camera_model
 
-GREEN = np.array([[[40, 70, 45], [85, 255, 255]]], np.uint8)
+from .conftest import SIM_GREEN as GREEN
+
 W, H = 640, 480
 
 
@@ -75,52 +79,3 @@ def test_cone_fits_recover_the_sphere(wide):
     a2, al2, rms, kept = fit_cone_consensus(pixel_rays(wide, bad), scale, tol_px=0.5)
     assert not kept[:13].any() and kept[13:].mean() > 0.8
     assert np.degrees(np.arccos(np.clip(a2 @ axis, -1, 1))) < 0.05
-
-
-def _smeared_sphere(truth, angle, seed, size=(200, 160), length=14.0):
-    """A 34 px sphere smeared `length` px along `angle` (15 poses averaged), grey noise 2."""
-    from scara_view.detectors.synthetic import Sphere, textured_background
-
-    streak = np.array([np.cos(angle), np.sin(angle)]) * length
-    bg = textured_background(size, seed=seed)
-    acc = np.zeros_like(bg)
-    taus = np.linspace(-0.5, 0.5, 15)
-    for tau in taus:
-        acc += render_frame(size, [Sphere(tuple(truth + tau * streak), 17.0, GREEN_BGR)],
-                            seed=seed, noise=0.0, background=bg).astype(np.float32)
-    img = np.clip(acc / len(taus) + np.random.default_rng(seed).normal(0, 2, acc.shape), 0, 255)
-    return img.astype(np.uint8)
-
-
-def test_a_motion_blurred_sphere_is_measured_at_mid_exposure():
-    """A 34 px sphere smeared 14 px: the half-coverage edge is the mid-exposure circle."""
-    import cv2
-
-    from scara_view.detectors.circle import fit_circle_consensus, limb_points
-    from scara_view.detectors.colour import hsv_mask
-    from scara_view.detectors.contour import motion_smear
-
-    # Eight spheres, each at its own place, direction and noise: one image's error says little
-    # (the smear fit's is 0.15-1.7 px from one to the next, the plain circle's 0.8-4.7 px).
-    errs, plain_errs = [], []
-    for seed in range(8):
-        rng = np.random.default_rng(100 + seed)
-        truth, angle = np.array([97.3, 81.6]) + rng.uniform(-3, 3, 2), 0.4 + rng.uniform(-1, 1)
-        img = _smeared_sphere(truth, angle, seed)
-        cands, why = find_candidates(to_hsv(img), GREEN, (0, 0), diameter_px=(10, 80), image=img,
-                                     min_circularity=0.5)
-        assert cands, why
-        errs.append(np.hypot(*(cands[0].uv - truth)))
-        # The smear is seen, along the motion; a circle through the steepest edge is worse.
-        cs, _ = cv2.findContours(hsv_mask(to_hsv(img), GREEN), cv2.RETR_EXTERNAL,
-                                 cv2.CHAIN_APPROX_NONE)
-        outline = max(cs, key=cv2.contourArea).reshape(-1, 2).astype(float)
-        smear = motion_smear(outline)
-        assert smear is not None
-        assert abs((np.degrees(smear[3] - angle) + 90) % 180 - 90) < 5
-        plain = fit_circle_consensus(limb_points(img, smear[0], smear[1]))[0]
-        plain_errs.append(np.hypot(*(plain - truth)))
-    # Measured over these 8 (python -m pytest this test; figures printed on failure): the smear
-    # fit's median 0.7 px (max 1.7), the plain circle's median 2.8 px; bounds with ~40% margin.
-    assert np.median(errs) < 1.0 and max(errs) < 2.5, np.round(errs, 2)
-    assert np.median(plain_errs) > 2 * np.median(errs), (np.round(errs, 2), np.round(plain_errs, 2))
