@@ -2,6 +2,7 @@
 
     python benchmarks/beyond.py                       # render (cached), calibrate, replay, print
     python benchmarks/beyond.py --sessions jumps wide --pipelines default contour+joints
+    python benchmarks/beyond.py --sessions jumps --pipelines default --smooth   # the offline pass
 
 Sessions (1920x1440, rendered once into $SCARA_VIEW_BENCH_CACHE, default
 ~/.cache/scara-view-bench, then calibrated from their own photos):
@@ -15,7 +16,9 @@ Sessions (1920x1440, rendered once into $SCARA_VIEW_BENCH_CACHE, default
   markers but the manifest saying 0 mm: the calibrated plane is 10 mm off.
   Replayed as calibrated, then after ``calibrate --refine-plane --force``.
 
-Besides `report`'s tables it prints, per session and pipeline, the share of
+``--smooth`` replays as ``scara-view report --smooth`` does (the offline
+pass after the forward one: RTS smoothing and short gaps filled;
+``--max-fill`` as there). Besides `report`'s tables it prints, per session and pipeline, the share of
 frames measured among those where the truth has every marker in view.
 The evaluation uses only what `report` uses, so it also runs against an
 older checkout (``PYTHONPATH=old/toolkit python benchmarks/beyond.py
@@ -78,12 +81,27 @@ def in_view_coverage(result, root: Path) -> list[str]:
     return lines
 
 
+def replayed(s: Session, specs, smooth: bool, max_fill: int | None):
+    """The session replayed through `specs`, with the offline pass when asked (as `report` runs
+    it: `smoothing.OfflinePasses`)."""
+    pipes = build_pipelines(s, specs)
+    if not smooth and max_fill is None:
+        return replay(s, pipes)
+    from scara_view.smoothing import OfflineOptions, OfflinePasses
+
+    opts = OfflineOptions(smooth=smooth) if max_fill is None else OfflineOptions(smooth, max_fill)
+    return replay(s, pipes, finish=OfflinePasses(opts, len(pipes), s.manifest.link_lengths_mm))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sessions", nargs="*", default=list(SESSIONS))
     ap.add_argument("--pipelines", nargs="*", default=["contour+kalman", "contour+joints"])
     ap.add_argument("--no-refine", action="store_true", help="skip --refine-plane (older checkouts)")
     ap.add_argument("--format", default="markdown")
+    ap.add_argument("--smooth", action="store_true", help="the offline pass's smoothed angles (--smooth)")
+    ap.add_argument("--max-fill", type=int, default=None,
+                    help="fill gaps of at most this many frames (default: report's, with --smooth)")
     a = ap.parse_args()
     specs = [parse_pipeline(p) for p in a.pipelines]
     rows, notes = [], []
@@ -91,7 +109,7 @@ def main():
         src = rendered(name)
         root = calibrated_copy(src)
         s = Session(root)
-        res = replay(s, build_pipelines(s, specs))
+        res = replayed(s, specs, a.smooth, a.max_fill)
         rows += report_rows(res, label=name)
         notes += [f"{name}:"] + in_view_coverage(res, src)
         if name == "plane" and not a.no_refine:
@@ -109,7 +127,7 @@ def main():
             write_refined_plane(run, force=True)
             notes += format_refinement(run)
             s2 = Session(ref)
-            res2 = replay(s2, build_pipelines(s2, specs))
+            res2 = replayed(s2, specs, a.smooth, a.max_fill)
             rows += report_rows(res2, label="plane, refined")
             notes += ["plane, refined:"] + in_view_coverage(res2, src)
         print(f"done {name}", flush=True)

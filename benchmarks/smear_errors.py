@@ -3,15 +3,18 @@
     python benchmarks/smear_errors.py                          # jumps, contour+kalman
     python benchmarks/smear_errors.py --sessions jumps hard --pipelines default contour+joints
     python benchmarks/smear_errors.py --csv /tmp/jumps.csv     # every measurement, one row
+    PYTHONPATH=/tmp/old/toolkit python benchmarks/smear_errors.py --no-spy   # an older checkout
 
 The sessions are `beyond.py`'s (rendered once into $SCARA_VIEW_BENCH_CACHE,
 calibrated from their own photos; render them with `beyond.py` first). Each
 pipeline is replayed once with the contour detector's centre step spied on
-(`candidates.centre_blurred_or_not`, `candidates.lens_limb`): for every
-blob it measured, the smear model's share (`smear.smear_share`), its axis
-ratio and edge softness, and both models' centres (the disc's,
-`limb.refine_limb`, and the smear's, `smear.refine_blurred`), whichever
-the detector used. Each marker's measurement (the association's choice,
+(`candidates.smeared_centre`, `candidates.lens_limb`): for every blob it
+measured, the smear model's share, the smear its edge's ramps show
+(`smear.ramp_smear`), its outline's axis ratio and edge softness (the
+older test), and both models' centres (the disc's, `limb.refine_limb`, and
+the smear's, `smear.refine_blurred` with the ramps' smear, or the
+outline's moments' where the ramps cannot tell), whichever the detector
+used. Each marker's measurement (the association's choice,
 before the tracker) is then matched to the blob it came from, and set
 against the truth (`truth/frames.csv`: the projection of the sphere's centre
 at mid-exposure) and against the true smear: the marker's pixels at the
@@ -78,13 +81,16 @@ def truth_table(src: Path, exposure_ms: float) -> dict:
         return plane.world_to_pixel(cam, xy)
 
     start, end, mid = pixels(q - rates * half), pixels(q + rates * half), pixels(q)
-    uv = np.array([[[float(r[f"u_{m}"]), float(r[f"v_{m}"])] for m in MARKERS] for r in rows])
+    def num(x):
+        return float(x) if x not in ("", None) else np.nan
+
+    uv = np.array([[[num(r[f"u_{m}"]), num(r[f"v_{m}"])] for m in MARKERS] for r in rows])
     vis = np.array([[r[f"visible_{m}"] == "1" for m in MARKERS] for r in rows])
     # The truth's pixels are the lens's own projection; ours go through the written yaml files.
     check = np.nanmax(np.abs(mid - uv)[vis])
     return dict(frames=np.array([int(r["frame"]) for r in rows]), t=t, q=q, uv=uv, visible=vis,
                 start=start, end=end, check_px=float(check),
-                radius=np.array([[float(r[f"radius_px_{m}"]) for m in MARKERS] for r in rows]))
+                radius=np.array([[num(r[f"radius_px_{m}"]) for m in MARKERS] for r in rows]))
 
 
 class Spy:
@@ -92,24 +98,27 @@ class Spy:
 
     def __init__(self):
         self.calls: list[dict] = []
-        self._orig = (candidates.centre_blurred_or_not, candidates.lens_limb)
+        self._orig = (candidates.smeared_centre, candidates.lens_limb)
 
     def __enter__(self):
         orig_centre, orig_lens = self._orig
 
-        def centre(image, outline, uv, radius, camera=None):
-            out = orig_centre(image, outline, uv, radius, camera=camera)
+        def centre(image, outline, uv, radius, camera=None, **kw):
+            out = orig_centre(image, outline, uv, radius, camera=camera, **kw)
             m = smear._smear_moments(outline)
-            w, _ = smear.smear_share(image, outline)
-            rec = dict(uv=np.asarray(out[0], float), r=float(out[1]), share=w, model="centre",
+            rec = dict(uv=np.asarray(out[0], float), r=float(out[1]), share=out[2], model="centre",
                        ratio=np.nan, q=np.nan, length=np.nan, angle=np.nan, r_moments=np.nan,
+                       ramp_length=np.nan,
                        disc=np.asarray(refine_limb(image, uv, radius, camera=camera)[0], float),
                        blur=np.full(2, np.nan))
             if m is not None:
+                seen = smear.ramp_smear(image, m[1], m[2])
+                length, angle = seen if seen is not None else m[3:]
                 rec.update(ratio=m[0], r_moments=m[2], length=m[3], angle=m[4],
+                           ramp_length=np.nan if seen is None else seen[0],
                            q=smear.edge_softness(image, *m[1:]),
-                           blur=np.asarray(smear.refine_blurred(image, *m[1:], camera=camera)[0],
-                                           float))
+                           blur=np.asarray(smear.refine_blurred(image, m[1], m[2], length, angle,
+                                                                camera=camera)[0], float))
             self.calls.append(rec)
             return out
 
@@ -120,11 +129,11 @@ class Spy:
                                        share=np.nan, model="lens"))
             return fit
 
-        candidates.centre_blurred_or_not, candidates.lens_limb = centre, lens
+        candidates.smeared_centre, candidates.lens_limb = centre, lens
         return self
 
     def __exit__(self, *exc):
-        candidates.centre_blurred_or_not, candidates.lens_limb = self._orig
+        candidates.smeared_centre, candidates.lens_limb = self._orig
 
     def take(self) -> list[dict]:
         out, self.calls = self.calls, []
@@ -140,17 +149,18 @@ def model_name(rec) -> str:
     return "disc" if w <= 0 else "smear" if w >= 1 else "blend"
 
 
-def run(src: Path, spec, truth) -> list[dict]:
-    """Replay one pipeline with the spy; one row per frame and marker."""
+def run(src: Path, spec, truth, spied: bool = True) -> list[dict]:
+    """Replay one pipeline with the spy (or without: an older checkout's detector, whose centre
+    step is not `smeared_centre`); one row per frame and marker."""
     root = calibrated_copy(src)
     s = Session(root)
     (pipe,) = build_pipelines(s, [spec])
     cam, plane = s.camera, s.plane
     rows = []
-    spy = Spy()
+    spy = Spy() if spied else None
 
     def consume(frame, estimates, enc):
-        calls = spy.take()
+        calls = spy.take() if spy is not None else []
         est = estimates[0]
         k = frame.index
         base_w = pipe._base_world()
@@ -177,7 +187,8 @@ def run(src: Path, spec, truth) -> list[dict]:
                        uv=uv, post=np.asarray(me.uv, float) if me is not None else np.full(2, np.nan))
             if rec is not None and rec["model"] == "centre":
                 row.update(share=rec["share"], ratio=rec["ratio"], softness=rec["q"],
-                           length_moments=rec["length"], radius=rec["r"],
+                           length_moments=rec["length"], length_ramps=rec["ramp_length"],
+                           radius=rec["r"],
                            radius_moments=rec["r_moments"],
                            err_disc=float(np.hypot(*(rec["disc"] - truth["uv"][k, j]))),
                            err_smear=float(np.hypot(*(rec["blur"] - truth["uv"][k, j]))))
@@ -195,8 +206,11 @@ def run(src: Path, spec, truth) -> list[dict]:
             j_calib=angles(tru), j_elbow=angles([meas[0], tru[1]]), j_tip=angles([tru[0], meas[1]]),
             status_j=est.joint_status, enc=np.asarray(enc, float))
 
-    with spy:
+    if spy is None:
         replay(s, [pipe], consumers=[consume])
+    else:
+        with spy:
+            replay(s, [pipe], consumers=[consume])
     return rows
 
 
@@ -263,9 +277,9 @@ def print_report(name, spec, truth, rows, top: int):
                   f"{pstats([r.get('err_smear', np.nan) for r in b])} |")
 
     print(f"\nThe {top} frames with the largest joint-2 error (measured pixels, vs truth):\n")
-    print("| frame | j2 err | j1 err | marker | smear px | model | share | axis ratio | softness "
-          "| error px | along | across | disc model | smear model |")
-    print("|---:|---:|---:|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("| frame | j2 err | j1 err | marker | smear px | ramps px | model | share | axis ratio "
+          "| softness | error px | along | across | disc model | smear model |")
+    print("|---:|---:|---:|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     j2 = np.array([_deg(r["j_meas"][1] - truth["q"][r["frame"], 1]) for r in last])
     j1 = np.array([_deg(r["j_meas"][0] - truth["q"][r["frame"], 0]) for r in last])
     for i in np.argsort(-np.where(np.isfinite(j2), j2, -1))[:top]:
@@ -279,7 +293,8 @@ def print_report(name, spec, truth, rows, top: int):
                 return "-" if v is None or not np.isfinite(v) else format(v, fmt)
 
             print(f"| {k} | {j2[i]:.3f} | {j1[i]:.3f} | {r['marker']} | {r['smear_px']:.1f} | "
-                  f"{r['model']} | {f('share')} | {f('ratio', '.3f')} | {f('softness')} | "
+                  f"{f('length_ramps', '.1f')} | {r['model']} | {f('share')} | "
+                  f"{f('ratio', '.3f')} | {f('softness')} | "
                   f"{r['err_px']:.2f} | {r['err_along']:+.2f} | {r['err_across']:+.2f} | "
                   f"{f('err_disc')} | {f('err_smear')} |")
 
@@ -287,7 +302,8 @@ def print_report(name, spec, truth, rows, top: int):
 def write_csv(path: Path, all_rows):
     keys = ["session", "pipeline", "frame", "marker", "visible", "found", "status", "smear_px",
             "err_px", "err_along", "err_across", "model", "share", "ratio", "softness",
-            "length_moments", "radius", "radius_moments", "radius_true", "err_disc", "err_smear"]
+            "length_moments", "length_ramps", "radius", "radius_moments", "radius_true",
+            "err_disc", "err_smear"]
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(keys)
@@ -302,6 +318,8 @@ def main():
     ap.add_argument("--pipelines", nargs="*", default=["default"])
     ap.add_argument("--top", type=int, default=10, help="frames listed with the largest errors")
     ap.add_argument("--csv", type=Path, help="write every measurement here")
+    ap.add_argument("--no-spy", action="store_true",
+                    help="pixel errors only, no models (an older checkout: PYTHONPATH=old/toolkit)")
     a = ap.parse_args()
     all_rows = []
     for name in a.sessions:
@@ -309,7 +327,7 @@ def main():
         truth = truth_table(src, float(SESSIONS[name].get("exposure_ms", 50.0)))
         for p in a.pipelines:
             spec = parse_pipeline(p)
-            rows = run(src, spec, truth)
+            rows = run(src, spec, truth, spied=not a.no_spy)
             print_report(name, spec, truth, rows, a.top)
             all_rows += [dict(r, session=name, pipeline=spec.name) for r in rows]
     if a.csv:
