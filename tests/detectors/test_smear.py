@@ -192,3 +192,34 @@ def test_a_sphere_smeared_on_the_simulators_rig_is_measured_at_mid_exposure(sim)
             disc_errs.append(np.hypot(*(disc - uv)))
     assert max(errs) < 0.75 and np.median(errs) < 0.3, np.round(errs, 2)
     assert np.median(disc_errs) > 2 * np.median(errs), (np.round(errs, 2), np.round(disc_errs, 2))
+
+
+def test_a_capsule_is_taken_where_the_predicted_motion_explains_it():
+    """A 34 px sphere smeared 28 px is too long to pass for round (circularity under 0.7): it is
+    taken as the marker when the tracker predicts a motion over the frame interval that is at
+    least as long and along it, and then measured within issue 26's max(3 px, a quarter of its
+    smear) of its mid-exposure centre (measured: 0.9-5.8 px over these 4 seeds); not without a
+    prediction, nor with one across it, shorter than it, or too vague to say (frames seconds
+    apart)."""
+    from scara_view.detectors.base import SearchHint
+    from scara_view.detectors.contour import find_candidates
+
+    length = 28.0
+    for seed in range(4):
+        rng = np.random.default_rng(400 + seed)
+        truth, angle = np.array([110.3, 81.6]) + rng.uniform(-3, 3, 2), rng.uniform(0, np.pi)
+        img = smeared_sphere(truth, angle, seed, size=(220, 170), length=length)
+        u = np.array([np.cos(angle), np.sin(angle)])
+
+        def find(motion, sd, truth=truth, img=img):
+            hint = SearchHint(truth.copy(), 40.0, 17.0, motion, sd)
+            return find_candidates(to_hsv(img), GREEN, (0, 0), diameter_px=(20, 50), image=img,
+                                   hint=hint)
+
+        cands, why = find(1.1 * length * u, 2.0)
+        assert cands, (seed, why)
+        assert np.hypot(*(cands[0].uv - truth)) <= max(3.0, length / 4), seed
+        for motion, sd in ((None, np.nan), (1.1 * length * np.array([-u[1], u[0]]), 2.0),
+                           (0.4 * length * u, 1.0), (1.1 * length * u, 40.0)):
+            cands, why = find(motion, sd)
+            assert not cands and why.startswith("rejected-shape"), (seed, motion, sd)

@@ -314,3 +314,26 @@ def test_cv_rate_floor_follows_the_motion_the_track_shows():
     _jumps(still, t, rng.normal(0, 0.5, (60, 2)) + [400, 300])
     g = still.filter_of("tip")
     assert np.sqrt(still.step_noise(1 / 30, g.motion)[1][0, 0]) == pytest.approx(4.0)
+
+
+def test_cv_predicts_the_image_velocity_the_pipeline_tells_the_detector():
+    """A marker moving 10 px a frame at 30 fps: the `cv` prior carries its velocity (px/s) and
+    covariance, which the pipeline turns into a hint's motion over the frame interval
+    (`SearchHint.motion_px`, what a smear may span); the paper's filter has none."""
+    from scara_view.pipeline.run import _motion
+
+    tr = KalmanTracker(["tip"])
+    paper = KalmanTracker(["tip"], preset="paper")
+    for k in range(12):
+        t = k / 30.0
+        for f in (tr, paper):
+            f.predict(t)
+            f.update({"tip": MarkerObservation("tip", True, np.array([100.0 + 10.0 * k, 50.0]))})
+    prior = tr.predict(12 / 30.0)["tip"]
+    np.testing.assert_allclose(prior.velocity, [300.0, 0.0], atol=15.0)
+    motion, sd = _motion(prior, 1 / 30.0)
+    np.testing.assert_allclose(motion, [10.0, 0.0], atol=0.5)
+    assert 0 < sd < 3.0
+    p = paper.predict(12 / 30.0)["tip"]
+    assert not np.isfinite(p.velocity).any() and _motion(p, 1 / 30.0)[0] is None
+    assert _motion(prior, None)[0] is None  # the first frame: no interval yet

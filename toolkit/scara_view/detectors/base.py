@@ -54,12 +54,22 @@ class SearchHint:
     apparent radius at ``uv`` (`geometry.marker_size.apparent_radius_px`, times
     the marker's measured scale over it: `sizes.SizeScale`): a
     detector that separates a marker from a blob of its colour looks for a
-    sphere of that size (`detectors.merged`).
+    sphere of that size (`detectors.merged`), and measures a sphere smeared
+    by motion as one of that size (`detectors.smear`).
+
+    ``motion_px``, when the tracker estimates the marker's velocity (a
+    camera-rate session), is how far it moves over the time since the last
+    frame (velocity times that time, pixels, ``(2,)``), ``motion_sd_px`` the
+    largest standard deviation of that: an exposure is never longer than the
+    time between frames, so a smear longer than that, or across it, is not the
+    marker's (`detectors.smear.capsule_roundness`).
     """
 
     uv: np.ndarray
     radius: float
     marker_radius_px: float | None = None
+    motion_px: np.ndarray | None = None
+    motion_sd_px: float = float("nan")
 
 
 @dataclass(frozen=True)

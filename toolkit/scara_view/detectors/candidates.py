@@ -24,7 +24,7 @@ from .limb import lens_limb, not_a_circle
 from .merged import MERGED, has_corner, leaves_circle, separate
 from .shape import circularity, contour_centre, lens_circularity
 from .silhouette import pixel_rays, rough_cone
-from .smear import smeared_centre
+from .smear import capsule_roundness, smeared_centre
 
 RUN_ON_RETRY = (0.9, 0.6)
 #: A blob that runs on is regrown for `separate_merged` in a box this many times its size wide
@@ -127,7 +127,7 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
                     image: np.ndarray | None = None,
                     interior_edges=(False, False, False, False),
                     camera=None, blobs: list | None = None,
-                    marker_radius_px: float | None = None) -> tuple[list[Candidate], str]:
+                    hint=None) -> tuple[list[Candidate], str]:
     """Find and measure the marker-like blobs of one colour in an HSV window.
 
     Steps: `colour.hsv_mask`, `clean_mask`, external contours; each blob that
@@ -171,10 +171,12 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
         whether it leaves its fitted circle (`Candidate.merged`): the places
         where a marker may be merged with something of its colour
         (`separate_merged`).
-    marker_radius_px : float, optional
-        The marker's apparent radius where it is looked for (the tracker's
-        prediction: `base.SearchHint.marker_radius_px`): a blob smeared by
-        motion is measured as a sphere of that size (`smear.smeared_centre`).
+    hint : SearchHint, optional
+        Where the marker is looked for (the tracker's prediction): a blob
+        smeared by motion is measured as a sphere of its ``marker_radius_px``
+        (`smear.smeared_centre`), and a blob too elongated to be round is still
+        a candidate when it is a sphere's capsule whose smear the motion
+        explains (`smear.capsule_roundness`: its ``motion_px``, when known).
 
     Returns
     -------
@@ -184,6 +186,7 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
         Empty when there are candidates, else the miss reason with detail.
     """
     dmin, dmax = diameter_px
+    marker_radius = None if hint is None else getattr(hint, "marker_radius_px", None)
     if min_area is None:
         min_area = 0.5 * np.pi * (dmin / 2) ** 2
     max_area = 1.2 * np.pi * (dmax / 2) ** 2
@@ -242,6 +245,12 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
             cone = rough_cone(camera, outline, rays=rays)
         circ = (circularity(c, area) if cone is None
                 else lens_circularity(camera, outline, cone[0], rays=rays))
+        if circ < min_circularity and centre == "limb" and image is not None:
+            # A sphere smeared along its motion is a capsule: round once its smear is taken off.
+            circ = max(circ, capsule_roundness(
+                image, c.reshape(-1, 2).astype(np.float64) + off, marker_radius,
+                None if hint is None else getattr(hint, "motion_px", None),
+                np.nan if hint is None else getattr(hint, "motion_sd_px", np.nan)) or 0.0)
         if circ < min_circularity:
             shape_rejects.append(circ)
             _keep(blobs, c, off, area, REJECTED_SHAPE)
@@ -257,10 +266,9 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
             # Smeared by motion, or not (an elongated but sharp blob is an ellipse): the disc
             # model is the silhouette through the lens where the lens draws no circle.
             disc = None if fit is None else (fit["uv"], fit["radius_px"])
-            uv, r, share, _ = smeared_centre(image, c.reshape(-1, 2).astype(np.float64) + off,
-                                             uv, r, camera=camera, disc=disc,
-                                             expected_radius=marker_radius_px)
-            smear = share if share > 0.0 else None
+            uv, r, _, _ = smeared_centre(image, c.reshape(-1, 2).astype(np.float64) + off,
+                                         uv, r, camera=camera, disc=disc,
+                                         expected_radius=marker_radius)
         d = 2 * r
         if d < dmin:
             small += 1

@@ -219,13 +219,13 @@ class ContourDetector(Detector):
         cache = FrameCache(frame.image)
         hints = hints or {}
 
-        def search(win, spec, size=None):
+        def search(win, spec, hint=None):
             h, w = win.shape
             blobs = [] if self.separate else None  # turned away as a whole: merged?
             if self.coarse > 1 and h * w > COARSE_MIN_PIXELS:
-                cands, why = self._coarse_to_fine(frame.image, cache, win, spec, known, blobs, size)
+                cands, why = self._coarse_to_fine(frame.image, cache, win, spec, known, blobs, hint)
             else:
-                cands, why = self._measure(frame.image, cache, win, spec, blobs, size)
+                cands, why = self._measure(frame.image, cache, win, spec, blobs, hint)
             return (*drop_out_of_view(cands, why, self.camera), blobs or [])
 
         def observe(name, got):
@@ -243,22 +243,22 @@ class ContourDetector(Detector):
 
         return windowed_search(self, hints, markers, search, observe, sized=True)
 
-    def _measure(self, image, cache, win: Window, spec, blobs=None, size=None
+    def _measure(self, image, cache, win: Window, spec, blobs=None, hint=None
                  ) -> tuple[list[Candidate], str]:
         return find_candidates(
             cache.hsv(win), spec.hsv_ranges, win.offset, diameter_px=self.diameter_px,
             min_area=self.min_area, min_circularity=self.min_circularity, centre=self.centre,
             grow=self.grow, open_px=self.open_px, close_px=self.close_px, image=image,
             interior_edges=win.interior_edges(self.image_size), camera=self.camera,
-            blobs=blobs, marker_radius_px=size)
+            blobs=blobs, hint=hint)
 
-    def _coarse_to_fine(self, image, cache, win: Window, spec, known=(), blobs=None, size=None
+    def _coarse_to_fine(self, image, cache, win: Window, spec, known=(), blobs=None, hint=None
                         ) -> tuple[list[Candidate], str]:
         """Large windows: colour blobs found on a subsampled copy, each measured at full
         scale (`search.coarse_to_fine`), but those on a `known` blob."""
         return coarse_to_fine(cache, win, spec.hsv_ranges, self.coarse, self.diameter_px,
                               self.min_area,
-                              lambda sub: self._measure(image, cache, sub, spec, blobs, size),
+                              lambda sub: self._measure(image, cache, sub, spec, blobs, hint),
                               known, large=blobs is not None)
 
 

@@ -251,9 +251,9 @@ def windowed_search(det: Detector, hints, markers, search, observe, sized: bool 
     observe : callable
         ``observe(name, result) -> MarkerObservation``.
     sized : bool
-        Call ``search(window, spec, marker_radius_px)`` with the marker's apparent radius
-        where its hint lies (`base.SearchHint.marker_radius_px`, None without one): markers
-        of one colour whose windows coincide share the search only when that is the same too.
+        Call ``search(window, spec, hint)`` with the marker's hint (None without one: what
+        it says of the marker's size and motion, `base.SearchHint`): markers searched with
+        hints never share a search.
     """
     done: dict[tuple, object] = {}
     out = {}
@@ -265,12 +265,11 @@ def windowed_search(det: Detector, hints, markers, search, observe, sized: bool 
             out[name] = MarkerObservation.miss(name, why)
             continue
         key = (win.x0, win.y0, win.x1, win.y1, spec.hsv_array().tobytes())
-        if sized:
-            hint = (hints or {}).get(name)
-            size = None if hint is None else getattr(hint, "marker_radius_px", None)
-            key += (size,)
+        hint = (hints or {}).get(name) if sized else None
+        if hint is not None:
+            key += (name,)
         if key not in done:
-            done[key] = search(win, spec, size) if sized else search(win, spec)
+            done[key] = search(win, spec, hint) if sized else search(win, spec)
         out[name] = observe(name, done[key])
     return out
 

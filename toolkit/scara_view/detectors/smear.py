@@ -238,7 +238,8 @@ def fit_ramps(theta, widths, max_length: float, min_rays: int = 12, cap_px: floa
     one end only may be anything soft on that side. No smear (length 0) when
     either end is not softer than the sharper side (their median widths, a
     side seen on `min_side_rays` rays at least) by half of what the fit gives
-    them.
+    them: a few wide rays on one side (or a smear whose ends' ramps overrun
+    the band: `ramp_smear`).
     """
     ok = np.isfinite(widths)
     if ok.sum() < min_rays:
@@ -270,7 +271,7 @@ def fit_ramps(theta, widths, max_length: float, min_rays: int = 12, cap_px: floa
     sides = [float(np.median(w[k])) for k in (left, right) if k.sum() >= min_side_rays]
     if b > 0.0 and sides:
         # Each end must be softer than the sharper side by half what the fit says at least: a
-        # few wide rays on one side (a textured background, a link's edge) are not a smear.
+        # few wide rays on one side (a textured background, a link's edge) are no smear.
         w0 = min(sides)
         want = 0.5 * (np.sqrt(w0 * w0 + 0.25 * b * b) - w0)
         if min(np.median(w[front]), np.median(w[back])) - w0 < want:
@@ -295,11 +296,98 @@ def ramp_smear(image, centre, radius: float, longest: float = 0.0) -> tuple[floa
     base = float(np.clip(R / 5.0, 1.5, 4.0))
     band = base + 0.3 * R
     got = fit_ramps(*ramp_widths(image, centre, R, band), 2.0 * R)
-    if got is None and longest > 2.0 * band:
+    if (got is None or got[0] == 0.0) and longest > 2.0 * band:
+        # As long as the outline says, the ramps overrun the band: once more in a wider one,
+        # and where that cannot tell either, nor can the ramps.
         wider = min(base + 0.5 * float(longest) + 2.0, base + 0.6 * R)
-        if wider > band + 0.5:
-            got = fit_ramps(*ramp_widths(image, centre, R, wider), 2.0 * R)
+        got = fit_ramps(*ramp_widths(image, centre, R, wider), 2.0 * R) if wider > band + 0.5 else None
     return got
+
+
+#: `capsule_roundness`: the smear lies within this many degrees of the blob's long axis (and of
+#: the motion the tracker predicts, when it moves enough to say), explains the blob's length
+#: within `CAPSULE_LENGTH_TOL` of itself (and 3 px), and the blob is as wide as the sphere within
+#: `CAPSULE_WIDTH` of its apparent size, when known.
+CAPSULE_ANGLE_DEG = 20.0
+CAPSULE_LENGTH_TOL = 0.35
+CAPSULE_WIDTH = (0.8, 1.3)
+#: `capsule_roundness`: a smear longer than the predicted motion over a frame interval by this
+#: factor (plus 3 standard deviations and 3 px) is not the marker's.
+MOTION_SLACK = 1.25
+#: `capsule_roundness`: a capsule is taken only where the tracker predicts the motion this well
+#: (its standard deviation over a frame interval, px): at a camera's rate. Frames seconds apart
+#: (the jumps sessions) have none worth the name, and there the image alone would take the hard
+#: session's 29 px smears, measured 4 px off along the motion (joint 2's p95 0.41 -> 0.75 deg).
+CAPSULE_MOTION_SD_PX = 10.0
+
+
+def capsule_roundness(image, outline, expected_radius: float | None = None, motion=None,
+                      motion_sd: float = float("nan")) -> float | None:
+    """How round a blob elongated by a smear is once the smear is taken off, or None.
+
+    A sphere smeared along its motion is a capsule, not a disc; its circularity
+    (`shape.circularity`) falls with the smear (0.67 for a 34 px sphere
+    smeared 29 px, the hard session's tip, turned away as not round). It is
+    taken for one when its edge shows a smear (`ramp_smear`, at least
+    `SMEAR_BAND_PX`'s end; where the ramps cannot tell, soft at both ends of
+    its long axis and sharp across, `edge_softness` below `EDGE_BAND`) that
+    lies along its long axis and explains its length (the outline's moments,
+    `motion_smear`: `CAPSULE_ANGLE_DEG`, `CAPSULE_LENGTH_TOL`), when it is as
+    wide as the sphere where it is looked for (`expected_radius`,
+    `CAPSULE_WIDTH`), and when the tracker predicts the marker's `motion`
+    over the time since the last frame (px) well (its standard deviation
+    `motion_sd` at most `CAPSULE_MOTION_SD_PX`) and the smear is no longer
+    than that (`MOTION_SLACK`: an exposure lasts a frame interval at most)
+    and, where the motion is clear, along it. Returns the blob's circularity
+    with the smear's ``b^2 / 12`` taken off its long axis' second moment,
+    times its solidity; None without such a prediction.
+    """
+    if motion is None or not np.all(np.isfinite(motion)):
+        return None
+    if not (np.isfinite(motion_sd) and motion_sd <= CAPSULE_MOTION_SD_PX):
+        return None
+    pts = np.asarray(outline, dtype=np.float64).reshape(-1, 2)
+    m = _smear_moments(pts)
+    if m is None:
+        return None
+    ratio, centre, radius, length, angle = m
+    seen = ramp_smear(image, centre, radius, longest=length)
+    if seen is None:
+        q = edge_softness(image, centre, radius, length, angle)
+        if not (np.isfinite(q) and q < EDGE_BAND[0]):
+            return None
+        b, phi = length, angle
+    elif seen[0] >= SMEAR_BAND_PX[1]:
+        b, phi = seen
+    else:
+        return None
+    if _angle_off(phi, angle) > CAPSULE_ANGLE_DEG:
+        return None
+    if abs(b - length) > CAPSULE_LENGTH_TOL * b + 3.0:
+        return None
+    if expected_radius is not None and np.isfinite(expected_radius) and expected_radius > 0:
+        if not CAPSULE_WIDTH[0] <= radius / float(expected_radius) <= CAPSULE_WIDTH[1]:
+            return None
+    move = float(np.hypot(*np.asarray(motion, dtype=np.float64)))
+    sd = float(motion_sd) if np.isfinite(motion_sd) else 0.0
+    if b > MOTION_SLACK * (move + 3.0 * sd) + 3.0:
+        return None
+    if move > 3.0 * sd + 5.0:
+        towards = float(np.arctan2(motion[1], motion[0]))
+        if _angle_off(phi, towards) > CAPSULE_ANGLE_DEG + 5.0:
+            return None
+    lmin = ((radius - 0.5) / 2.0) ** 2
+    lmax = lmin + max(length * length - b * b, 0.0) / 12.0
+    f32 = pts.astype(np.float32).reshape(-1, 1, 2)
+    hull = cv2.contourArea(cv2.convexHull(f32))
+    area = cv2.contourArea(f32) + 0.5 * cv2.arcLength(f32, True)
+    solidity = min(1.0, area / hull) if hull > 0 else 0.0
+    return float(np.sqrt(lmin / lmax) * solidity)
+
+
+def _angle_off(a: float, b: float) -> float:
+    """Degrees between two directions of a line (mod 180)."""
+    return abs((np.degrees(a - b) + 90.0) % 180.0 - 90.0)
 
 
 def _ramp(x: float, lo: float, hi: float) -> float:

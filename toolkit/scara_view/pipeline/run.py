@@ -108,6 +108,17 @@ def _chosen_radius(o: MarkerObservation) -> float:
     return float(radii[i]) if d[i] < 1e-6 else float("nan")
 
 
+def _motion(state, since) -> tuple[np.ndarray | None, float]:
+    """``(motion_px, motion_sd_px)`` of a `SearchHint`: the tracker's velocity times the time
+    since the last frame, and the largest standard deviation of that; ``(None, nan)`` when the
+    tracker has no velocity."""
+    v = np.asarray(getattr(state, "velocity", np.full(2, np.nan)), dtype=np.float64)
+    if since is None or not since > 0 or not np.all(np.isfinite(v)):
+        return None, float("nan")
+    sd = _sigma(getattr(state, "velocity_cov", np.full((2, 2), np.nan)))
+    return v * since, (sd * since if np.isfinite(sd) else float("nan"))
+
+
 def _sigma(cov) -> float:
     cov = np.asarray(cov, dtype=np.float64)
     if not np.isfinite(cov).all():
@@ -278,6 +289,7 @@ class Pipeline:
         self._size_scale = {m.name: SizeScale() for m in manifest.markers}
         self._elbow_suspect = False
         self._frame_index = -1
+        self._prev_t: float | None = None  # the last frame's time: what a smear may span
         # Search windows are at least a few marker sizes and at most half the frame.
         w, h = self.image_size
         self._min_radius = 0.03 * max(w, h)
@@ -328,12 +340,14 @@ class Pipeline:
         # prediction is within tens of pixels on smooth motion. What is not found
         # there (or is turned away by the geometry) is searched over the whole frame.
         hints = {}
+        since = None if self._prev_t is None else float(frame.t) - self._prev_t
+        self._prev_t = float(frame.t)
         for m in self.tracked:
             p = prior.get(m)
             if p is not None and p.status != LOST and np.all(np.isfinite(p.uv)):
                 r = self._search_radius(_sigma(p.cov))
                 hints[m] = SearchHint(np.asarray(p.uv, dtype=np.float64), float(r),
-                                      self._marker_radius(m, p.uv))
+                                      self._marker_radius(m, p.uv), *_motion(p, since))
         wanted = list(self.tracked)
         if need_base and base_name not in wanted:
             wanted.insert(0, base_name)

@@ -69,6 +69,12 @@ class TrackState:
         ``coasted-out``); empty when measured.
     coasted : int
         Frames since the last accepted observation (0 when measured).
+    velocity : (2,) ndarray
+        Image velocity, px/s, from a tracker that estimates one (the default Kalman
+        filter); NaN when unknown. What the pipeline tells the detector of the smear to
+        expect (`detectors.base.SearchHint.motion_px`).
+    velocity_cov : (2, 2) ndarray
+        Its covariance, (px/s)^2; NaN when unknown.
     """
 
     marker: str
@@ -77,6 +83,8 @@ class TrackState:
     cov: np.ndarray = field(default_factory=_nan22)
     reason: str = ""
     coasted: int = 0
+    velocity: np.ndarray = field(default_factory=_nan2)
+    velocity_cov: np.ndarray = field(default_factory=_nan22)
 
 
 @dataclass(frozen=True)

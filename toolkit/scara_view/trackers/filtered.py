@@ -78,6 +78,12 @@ class MarkerFilter(ABC):
     def innovation(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Residual ``y = z - H x`` (2,) and its covariance ``S`` (2, 2) at the prior."""
 
+    @property
+    def pixel_velocity(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Image velocity (2,) px/s and its covariance (2, 2), or None when the filter has
+        none (default)."""
+        return None
+
     def mahalanobis(self, z: np.ndarray) -> float:
         """Mahalanobis distance of `z` from the prior, ``sqrt(y' S^-1 y)``, in sigmas."""
         y, S = self.innovation(z)
@@ -233,9 +239,13 @@ class FilteredTracker(Tracker):
             if tr.seen:
                 reason = f"{COASTED_OUT}: {reason}" if reason else COASTED_OUT
             return TrackState(name, LOST, reason=reason, coasted=tr.coasted if tr.seen else 0)
+        vel = tr.filter.pixel_velocity
+        v, vc = (np.full(2, np.nan), np.full((2, 2), np.nan)) if vel is None else vel
         return TrackState(name, status, uv=np.array(tr.filter.uv, dtype=np.float64),
                           cov=np.array(tr.filter.cov, dtype=np.float64),
-                          reason="" if status == MEASURED else reason, coasted=tr.coasted)
+                          reason="" if status == MEASURED else reason, coasted=tr.coasted,
+                          velocity=np.array(v, dtype=np.float64),
+                          velocity_cov=np.array(vc, dtype=np.float64))
 
     def filter_of(self, marker: str) -> MarkerFilter | None:
         """The live filter of `marker` (None when lost), for inspection and logging."""
@@ -243,5 +253,6 @@ class FilteredTracker(Tracker):
 
 
 def _copy_states(states: Mapping[str, TrackState]) -> dict[str, TrackState]:
-    return {k: TrackState(s.marker, s.status, s.uv.copy(), s.cov.copy(), s.reason, s.coasted)
+    return {k: TrackState(s.marker, s.status, s.uv.copy(), s.cov.copy(), s.reason, s.coasted,
+                          s.velocity.copy(), s.velocity_cov.copy())
             for k, s in states.items()}

@@ -282,6 +282,14 @@ class KalmanMarkerFilter(MarkerFilter):
         """Velocity estimate (2,): px/s for ``cv``, px/frame (inert) for ``paper``."""
         return self.kf.x[2:, 0].copy()
 
+    @property
+    def pixel_velocity(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``cv``'s velocity (px/s) and its covariance; None for ``paper`` (its velocity
+        states are inert)."""
+        if self.step is None:
+            return None
+        return self.kf.x[2:, 0].copy(), self.kf.P[2:, 2:].copy()
+
     def innovation(self, z):
         kf = self.kf
         y = np.asarray(z, dtype=np.float64) - (kf.H @ kf.x)[:, 0]
