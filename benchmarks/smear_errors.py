@@ -3,6 +3,7 @@
     python benchmarks/smear_errors.py                          # jumps, contour+kalman
     python benchmarks/smear_errors.py --sessions jumps hard --pipelines default contour+joints
     python benchmarks/smear_errors.py --csv /tmp/jumps.csv     # every measurement, one row
+    python benchmarks/smear_errors.py --sessions --root SIMULATED_SESSION --exposure-ms 33
     PYTHONPATH=/tmp/old/toolkit python benchmarks/smear_errors.py --no-spy   # an older checkout
 
 The sessions are `beyond.py`'s (rendered once into $SCARA_VIEW_BENCH_CACHE,
@@ -149,10 +150,10 @@ def model_name(rec) -> str:
     return "disc" if w <= 0 else "smear" if w >= 1 else "blend"
 
 
-def run(src: Path, spec, truth, spied: bool = True) -> list[dict]:
+def run(src: Path, spec, truth, spied: bool = True, calibrate: bool = True) -> list[dict]:
     """Replay one pipeline with the spy (or without: an older checkout's detector, whose centre
     step is not `smeared_centre`); one row per frame and marker."""
-    root = calibrated_copy(src)
+    root = calibrated_copy(src) if calibrate else src
     s = Session(root)
     (pipe,) = build_pipelines(s, [spec])
     cam, plane = s.camera, s.plane
@@ -318,6 +319,9 @@ def main():
     ap.add_argument("--pipelines", nargs="*", default=["default"])
     ap.add_argument("--top", type=int, default=10, help="frames listed with the largest errors")
     ap.add_argument("--csv", type=Path, help="write every measurement here")
+    ap.add_argument("--root", type=Path, nargs="*", default=[],
+                    help="also these simulated session folders, replayed with their own calibration")
+    ap.add_argument("--exposure-ms", type=float, default=50.0, help="the --root sessions' exposure")
     ap.add_argument("--no-spy", action="store_true",
                     help="pixel errors only, no models (an older checkout: PYTHONPATH=old/toolkit)")
     a = ap.parse_args()
@@ -330,6 +334,13 @@ def main():
             rows = run(src, spec, truth, spied=not a.no_spy)
             print_report(name, spec, truth, rows, a.top)
             all_rows += [dict(r, session=name, pipeline=spec.name) for r in rows]
+    for root in a.root:
+        truth = truth_table(root, a.exposure_ms)
+        for p in a.pipelines:
+            spec = parse_pipeline(p)
+            rows = run(root, spec, truth, spied=not a.no_spy, calibrate=False)
+            print_report(root.name, spec, truth, rows, a.top)
+            all_rows += [dict(r, session=root.name, pipeline=spec.name) for r in rows]
     if a.csv:
         write_csv(a.csv, all_rows)
 
