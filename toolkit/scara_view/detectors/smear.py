@@ -54,9 +54,6 @@ SMEAR_BAND_PX = (2.5, 4.0)
 #: a tip smeared 3.3 px: 0.08 px off through the lens, 0.6 px as a smear; on the hard session the
 #: silhouette of a tip smeared 11-30 px was 2-5 px off).
 LENS_SMEAR_BAND_PX = (3.5, 6.0)
-#: A smear at least this many times the sphere's radius long is fitted from several starts and
-#: the fit of the sphere's size kept (`smeared_centre`).
-LONG_SMEAR = 0.5
 #: `ramp_smear` measures spheres of this radius (px) or more: on smaller ones a still sphere's
 #: ramps read 2-3.5 px (12 px spheres on a textured background, JPEG 90), as a smear would.
 RAMP_MIN_RADIUS_PX = 8.0
@@ -444,13 +441,7 @@ def smeared_centre(image, outline, uv, radius, camera=None, expected_radius: flo
     float. Returns ``(centre, radius, share, smear)``, the smear ``(centre,
     radius, length, angle)`` or None.
 
-    With the sphere's size known, a smear is fitted from two starts (the
-    outline's centre and the disc model's) and with two smears where the
-    outline is elongated (the ramps' and the outline's moments'), and the fit
-    whose circle is the sphere's size (less the flat of ``b^2 / 32 R``) is
-    kept: on a long smear (15-30 px on the hard session of
-    `benchmarks/beyond.py`) a fit that one side's edge pulls off (a dark link
-    behind) is a larger circle (28 px for 24), and was 9 px off.
+    With the sphere's size known, the smear's circle is started at it.
     """
     from .limb import refine_limb
 
@@ -466,17 +457,11 @@ def smeared_centre(image, outline, uv, radius, camera=None, expected_radius: flo
                            band_px=SMEAR_BAND_PX if disc is None else LENS_SMEAR_BAND_PX)
     if w <= 0.0:
         return c, r, 0.0, None
-    cs, rs = refine_blurred(image, *smear, camera=camera)
-    if known and smear[2] >= LONG_SMEAR * R:
-        fits = [(cs, rs, smear[2])]
-        m = _smear_moments(outline)
-        shapes = [smear[2:]]
-        if m is not None and m[0] >= SMEAR_BAND[0] and not np.allclose(m[3:], smear[2:]):
-            shapes.append(m[3:])
-        tries = [(start, *shape) for shape in shapes for start in (smear[0], c)][1:]  # 1st: above
-        for start, length, angle in tries:
-            fits.append((*refine_blurred(image, start, R, length, angle, camera=camera), length))
-        cs, rs, _ = min(fits, key=lambda f: abs(f[1] - (R - f[2] ** 2 / (32.0 * R))))
+    # Started at the sphere's size where it is known: the outline's half-width overstates it
+    # on a long smear, and a circle started too large was pulled off by one side's edge (a dark
+    # link behind: 9 px on the hard session's 20 px smears).
+    cs, rs = refine_blurred(image, smear[0], R if known else smear[1], smear[2], smear[3],
+                            camera=camera)
     cs = np.asarray(cs, dtype=np.float64)
     if w >= 1.0:
         return cs, float(rs), 1.0, smear
