@@ -280,12 +280,17 @@ def ramp_smear(image, centre, radius: float, longest: float = 0.0) -> tuple[floa
     """A blob's smear ``(length, angle)`` (px, radians) from its edge's ramps, or None.
 
     `ramp_widths` in a band of ``clip(R / 5, 1.5, 4) + 0.3 R`` about the edge
-    and `fit_ramps`. A smear too long for that band (its ramp would not fit
-    in it: as `fit_ramps` measures it, or, where it cannot tell, as long as
-    `longest`, the outline's own elongation) is measured again in one that
-    holds it, up to ``0.6 R`` (the marker's colour is then fitted from a few
-    pixels off its centre); where that one cannot tell, the first stands.
-    None when the ramps cannot tell (`fit_ramps`).
+    and `fit_ramps`: the ramps' 25-75 % points lie in it for smears up to
+    about four times the band, the colours fitted beyond it are the marker's
+    and the background's for smears up to twice. Where that band cannot tell,
+    or sees no smear, and the outline is elongated by more than twice the band
+    (`longest`, its moments' length), the ramps overrun it: they are read once
+    more in one that holds them, up to ``0.6 R`` (the marker's colour is then
+    fitted from a few pixels off its centre), and where that cannot tell
+    either, nor can the ramps. (A wider band where the first one could tell
+    made things worse: on a shaded sphere it reaches the highlight.) None when
+    the ramps cannot tell (`fit_ramps`), or the sphere's radius is under
+    `RAMP_MIN_RADIUS_PX`.
     """
     R = float(radius)
     if not (np.isfinite(R) and R >= RAMP_MIN_RADIUS_PX) or not np.all(np.isfinite(centre)):
@@ -294,8 +299,6 @@ def ramp_smear(image, centre, radius: float, longest: float = 0.0) -> tuple[floa
     band = base + 0.3 * R
     got = fit_ramps(*ramp_widths(image, centre, R, band), 2.0 * R)
     if (got is None or got[0] == 0.0) and longest > 2.0 * band:
-        # As long as the outline says, the ramps overrun the band: once more in a wider one,
-        # and where that cannot tell either, nor can the ramps.
         wider = min(base + 0.5 * float(longest) + 2.0, base + 0.6 * R)
         got = fit_ramps(*ramp_widths(image, centre, R, wider), 2.0 * R) if wider > band + 0.5 else None
     return got
