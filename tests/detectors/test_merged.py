@@ -147,6 +147,26 @@ def test_a_tip_touching_a_red_ball_is_measured_from_its_own_arc(markers):
     assert min(far) > 10.0
 
 
+def test_a_whole_frame_search_separates_the_tip_at_the_size_the_rig_gives(markers):
+    # Without a window (the tip re-acquired after a jump) the detector asks the pipeline for
+    # the tip's size where each blob lies (`Detector.marker_radius`). Measured over seeds 0-4
+    # (150 scenes): every tip a candidate, mean 0.054 px, largest 0.165 px from it, and no
+    # candidate nearer the ball's centre than 22 px (without the size: 130 of 150, and the
+    # ball's own centre a candidate). The bounds are about 3 times those.
+    det = detector(markers)
+    errs, far = [], []
+    for frame, tip, r, ball, _ in _touching_scenes(30, 2):
+        det.marker_radius = lambda name, uv, r=r: r if name == "tip" else None
+        c = det.detect(frame, None, ["tip"])["tip"].candidates
+        assert len(c)
+        errs.append(np.hypot(*(c - tip).T).min())
+        far.append(np.hypot(*(c - ball).T).min())
+    errs = np.array(errs)
+    assert (errs < 1.0).sum() >= 28
+    assert errs[errs < 1.0].mean() < 0.15 and errs[errs < 1.0].max() < 0.5
+    assert min(far) > 10.0
+
+
 def test_the_whole_blob_is_never_a_candidate_once_separated(markers):
     det = detector(markers)
     tip, r = np.array([300.4, 240.2]), 12.0

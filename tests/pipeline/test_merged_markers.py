@@ -96,3 +96,23 @@ def test_an_elbow_touching_leaves(leaves):
     touching, measured, merged = check(outcomes(leaves, "elbow"), "elbow", 4.5, (960, 720))
     assert touching >= 4
     assert measured + merged >= 0.8 * touching
+
+
+def test_the_pipeline_gives_its_detector_the_markers_size_anywhere(wide_tomatoes):
+    # A whole-frame search has no window to carry the size (`SearchHint.marker_radius_px`):
+    # the detector asks `marker_radius`, the calibration's size times the marker's learnt scale.
+    from scara_view.detectors.sizes import expected_radius
+
+    s = Session(wide_tomatoes)
+    p = build_pipelines(s, [parse_pipeline("default")])[0]
+    uv = np.array([480.0, 300.0])
+    assert p.detector.marker_radius("tip", uv) is None  # no scale learnt yet
+    replay(s, [p])
+    scale = p._size_scale["tip"].value
+    assert scale is not None and 0.8 < scale < 1.25
+    exp = expected_radius(p._spec["tip"], uv, p.camera, p.plane)
+    assert p.detector.marker_radius("tip", uv) == pytest.approx(exp * scale)
+    # The size changes across the image: a tip near the camera (the image's bottom edge, where
+    # the plane passes below the lens) looks five times as large.
+    near = p.detector.marker_radius("tip", np.array([480.0, 700.0]))
+    assert near is not None and near > 2 * p.detector.marker_radius("tip", uv)

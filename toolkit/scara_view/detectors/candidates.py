@@ -24,6 +24,8 @@ from .limb import lens_limb, not_a_circle
 from .merged import MERGED, has_corner, leaves_circle, separate
 from .shape import circularity, contour_centre, lens_circularity
 from .silhouette import pixel_rays, rough_cone
+from .sizes import SIZE_SLACK_PX
+from .sizes import SIZE_TOL as MISFIT_TOL
 from .smear import centre_blurred_or_not
 
 RUN_ON_RETRY = (0.9, 0.6)
@@ -362,7 +364,7 @@ SEPARATE_AREA = 2.0
 
 
 def separate_merged(image, cands: list[Candidate], why: str, blobs: Sequence[Blob], hint,
-                    diameter_px, camera=None) -> tuple[list[Candidate], str]:
+                    diameter_px, camera=None, radius_at=None) -> tuple[list[Candidate], str]:
     """One marker's candidates with merged blobs replaced by the markers their arcs hold.
 
     A blob that is more than the marker (`Blob` s turned away as too large or
@@ -376,7 +378,8 @@ def separate_merged(image, cands: list[Candidate], why: str, blobs: Sequence[Blo
     `hint` (the tracker's prediction) only blobs near it are looked at, and
     where nothing is left and a merged blob covers the prediction, the reason
     is ``merged``; without one (a whole-frame search), every blob, for the
-    marker's whole range of sizes.
+    marker's whole range of sizes, or, with `radius_at`, for the marker's size
+    where each blob lies.
 
     Parameters
     ----------
@@ -389,26 +392,38 @@ def separate_merged(image, cands: list[Candidate], why: str, blobs: Sequence[Blo
     diameter_px : (float, float)
         The marker's accepted diameters.
     camera : CameraModel, optional
+    radius_at : callable, optional
+        ``radius_at(uv) -> float | None``: the marker's apparent radius at a
+        raw pixel (`base.Detector.marker_radius`), for a search without a
+        `hint`. Through a wide lens that size changes across the image by a
+        factor of two or more, and arcs looked for over the whole range fit
+        the marker badly and the things of its colour well.
     """
     lo, hi = 0.5 * diameter_px[0], 0.5 * diameter_px[1]
     exp = None if hint is None else getattr(hint, "marker_radius_px", None)
-    exp = float(exp) if exp is not None and np.isfinite(exp) and exp > 0 else None
+    exp = _radius(exp)
     if exp is not None:
-        lo, hi = max(lo, (1 - SIZE_TOL) * exp - 1.0), min(hi, (1 + SIZE_TOL) * exp + 1.0)
+        lo, hi = _size_range(lo, hi, exp, exp)
     uv0 = None if hint is None else np.asarray(hint.uv, dtype=np.float64)
+    at = radius_at if hint is None else None
     reach = np.inf if hint is None else float(hint.radius) + hi
 
     def near(outline):
         return outline is not None and (uv0 is None or np.hypot(*(outline - uv0).T).min() <= reach)
 
     # Candidates that are more than the marker, with their outlines, and the blobs turned away.
-    # With the marker's size here known, a candidate larger than it holds more than the marker.
-    # Without (a whole-frame search), one whose outline bends in somewhere (`merged.has_corner`)
+    # With the marker's size here known (at the prediction, or with `radius_at` where the
+    # candidate lies), a candidate larger than it holds more than the marker.
+    # Without, one whose outline bends in somewhere (`merged.has_corner`)
     # may: the marker in front of a larger thing, or behind it. (A candidate outside the
     # marker's range is `within_size`'s to drop.)
     if exp is not None:
         def big(c):
             return c.radius > hi
+    elif at is not None:  # larger than the pipeline lets a marker be there (`sizes.drop_misfits`)
+        def big(c):
+            r = _radius(at(c.uv))
+            return r is not None and c.radius - r > max(MISFIT_TOL * r, SIZE_SLACK_PX)
     else:
         def big(c):
             return False
@@ -420,13 +435,25 @@ def separate_merged(image, cands: list[Candidate], why: str, blobs: Sequence[Blo
     found, dropped = [], []
     disc = np.pi * (exp if exp is not None else lo) ** 2
     for outline, whole in suspects:
+        o_lo, o_hi, o_exp, o_disc = lo, hi, exp, disc
+        if at is not None:  # the marker's size where this blob lies, over its extent
+            r = [_radius(at(q)) for q in _extent(outline)]
+            r = [v for v in r if v is not None]
+            if r:
+                # (Its area is judged against the smallest marker it may hold, as over the
+                # whole range: a marker and a crumb turned away as a whole are separated.)
+                o_lo, o_hi = _size_range(lo, hi, min(r), max(r))
+                o_exp, o_disc = None, np.pi * o_lo ** 2
+                if o_lo >= o_hi:
+                    continue
         # Less than twice the marker's area is the marker and a crumb at most, or one thing
         # (a far leaf, its midrib notching both ends): not separated.
-        if cv2.contourArea(outline.astype(np.float32)) < SEPARATE_AREA * disc:
+        if cv2.contourArea(outline.astype(np.float32)) < SEPARATE_AREA * o_disc:
             continue
         arcs = [Candidate(s.uv, s.radius, float(np.pi * s.radius ** 2), 1.0,
                           float(np.clip(s.support, 0, 1)), separated=True)
-                for s in separate(image, outline, (lo, hi), camera, near=uv0, expected=exp)]
+                for s in separate(image, outline, (o_lo, o_hi), camera, near=uv0,
+                                  expected=o_exp)]
         # Two blobs that run on into each other are regrown into the same one: its arcs once.
         found += [a for a in arcs if all(np.hypot(*(a.uv - f.uv)) > 1.0 for f in found)]
         # A whole blob's own candidate goes when its arcs were separated, when it is larger
@@ -452,3 +479,21 @@ def separate_merged(image, cands: list[Candidate], why: str, blobs: Sequence[Blo
                     f"{2 * lo:.0f}-{2 * hi:.0f} px")
     return [], why or (f"{REJECTED_SIZE}: {len(dropped)} blob(s) of its colour larger than it "
                        f"({2 * lo:.0f}-{2 * hi:.0f} px here) and no arc of one fits it")
+
+
+def _radius(value) -> float | None:
+    """A radius that is a positive number, or None."""
+    return float(value) if value is not None and np.isfinite(value) and value > 0 else None
+
+
+def _size_range(lo: float, hi: float, r_min: float, r_max: float) -> tuple[float, float]:
+    """Radii a marker of apparent radius `r_min`-`r_max` may have, within ``(lo, hi)``."""
+    return max(lo, (1 - SIZE_TOL) * r_min - 1.0), min(hi, (1 + SIZE_TOL) * r_max + 1.0)
+
+
+def _extent(outline) -> np.ndarray:
+    """An outline's centroid and its four extreme points: where its marker may lie."""
+    p = np.asarray(outline, dtype=np.float64).reshape(-1, 2)
+    ext = [p[np.argmin(p[:, 0])], p[np.argmax(p[:, 0])], p[np.argmin(p[:, 1])],
+           p[np.argmax(p[:, 1])]]
+    return np.vstack([p.mean(axis=0), *ext])

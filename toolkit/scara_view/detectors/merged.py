@@ -365,8 +365,8 @@ def notched(outline, kept, radius: float, step: float = 1.0,
     """Whether the outline turns into a notch at both ends of an arc: where two things meet.
 
     Where a marker meets another object, the outline bends into the blob (a
-    concave corner: `turning` below ``-min_turn_deg`` over half the marker's
-    radius either side); where an arc is the rounded end of one thing (a
+    concave corner: `turning` below ``-min_turn_deg`` over half or a third of
+    the marker's radius either side); where an arc is the rounded end of one thing (a
     leaf's tip, the end of a streak) it runs on from it convex. Each end of
     the arc (along the outline, `kept` its points) must have such a corner
     within one `radius` of it; `step` is the outline's mean point spacing.
@@ -375,10 +375,16 @@ def notched(outline, kept, radius: float, step: float = 1.0,
     n = len(kept)
     if kept.all() or not kept.any():
         return False
-    span = max(2, int(round(0.5 * radius / max(step, 1e-6))))
-    if 2 * span >= n:
+    # The turn over a few outline pixels is coarse (steps of the pixel grid): the sharper of the
+    # turns over half and over a third of the radius, the latter only where that is 3 points or
+    # more (below, a third of a radius is 2 points, and two pixels of a larger thing's outline
+    # turn as sharply as a corner).
+    half = max(2, int(round(0.5 * radius / max(step, 1e-6))))
+    third = int(round(radius / 3 / max(step, 1e-6)))
+    spans = [k for k in {half, third} if k >= 2 and (k == half or k >= 3) and 2 * k < n]
+    if not spans:
         return False
-    bend = turning(outline, span)
+    bend = np.min([turning(outline, k) for k in spans], axis=0)
     reach = max(2, int(np.ceil(radius / max(step, 1e-6))))
     # The arc's ends: its points on either side of the longest stretch of outline off it.
     idx = np.flatnonzero(kept)

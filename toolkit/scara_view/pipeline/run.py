@@ -276,6 +276,8 @@ class Pipeline:
         # Each marker's measured size over the calibration's, from frames whose chain closed:
         # what a size is judged against (`sizes.drop_misfits`, `SearchHint.marker_radius_px`).
         self._size_scale = {m.name: SizeScale() for m in manifest.markers}
+        # The same size wherever a detector searches without a window (a whole-frame search).
+        self.detector.marker_radius = self._marker_radius
         self._elbow_suspect = False
         self._frame_index = -1
         # Search windows are at least a few marker sizes and at most half the frame.
