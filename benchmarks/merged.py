@@ -19,10 +19,12 @@ frames where the truth has it in view and touching a thing of its colour
 (``touching_<marker>``), how many were measured, how far from the truth
 (mean and largest), and how many were turned away as ``merged`` or for
 another reason; and the markers measured falsely anywhere in the session
-(more than 3 radii from the truth, or measured where the truth has them out
-of view). The evaluation reads only the replay's estimates and the truth, so
-it also runs against an older checkout on the sessions this script rendered
-(``PYTHONPATH=old/toolkit python benchmarks/merged.py``).
+(more than 3 radii from the truth, or measured where the truth has their centre
+outside the image or nothing of them seen). A marker measured in the image
+while under half of it is seen (the truth's ``visible`` cut, at 50 %; behind a
+tomato, say) is counted apart, with its share seen and its error. The
+evaluation reads only the replay's estimates and the truth, so it also runs
+against an older checkout on the sessions this script rendered (``PYTHONPATH=old/toolkit python benchmarks/merged.py``).
 """
 
 from __future__ import annotations
@@ -77,14 +79,14 @@ def evaluate(root: Path, pipelines) -> list[dict]:
     replay(s, pipelines, consumers=[consume])
     out = []
     for name, per_frame in rows.items():
-        out.append({"pipeline": name, **score(per_frame, truth, s.manifest.markers)})
+        out.append({"pipeline": name, **score(per_frame, truth, s.manifest.markers, s.image_size)})
     return out
 
 
-def score(per_frame, truth, markers) -> dict:
+def score(per_frame, truth, markers, size) -> dict:
     role = {m.role: m.name for m in markers}
     all_in = measured_all = 0
-    false = []
+    false, hidden = [], []
     touch = {r: {"n": 0, "measured": 0, "merged": 0, "other": 0, "err": []} for r in MARKERS}
     for k, status, obs in per_frame:
         tr = truth[k]
@@ -97,8 +99,12 @@ def score(per_frame, truth, markers) -> dict:
             t_uv = np.array([float(tr[f"u_{r}"] or "nan"), float(tr[f"v_{r}"] or "nan")])
             radius = float(tr[f"radius_px_{r}"] or "nan")
             err = float(np.hypot(*(uv - t_uv))) if st == "measured" else np.nan
-            if st == "measured" and r != "base" and (not vis[r] or not err <= 3 * radius):
-                false.append(f"{r}@{k}")
+            if st == "measured" and r != "base":
+                seen = float(tr[f"fraction_{r}"] or 0.0)
+                if not err <= 3 * radius or not seen > 0 or not in_image(t_uv, size):
+                    false.append(f"{r}@{k}")
+                elif not vis[r]:  # in the image, but under half of it seen (the truth's cut)
+                    hidden.append(f"{r}@{k}: {100 * seen:.0f} % seen, {err:.2f} px")
             if vis[r] and tr.get(f"touching_{r}") == "1":
                 t = touch[r]
                 t["n"] += 1
@@ -109,7 +115,13 @@ def score(per_frame, truth, markers) -> dict:
                     t["merged"] += 1
                 else:
                     t["other"] += 1
-    return {"all_in": all_in, "measured_all": measured_all, "false": false, "touch": touch}
+    return {"all_in": all_in, "measured_all": measured_all, "false": false, "hidden": hidden,
+            "touch": touch}
+
+
+def in_image(uv, size) -> bool:
+    """Whether pixel `uv` lies in an image of `size` ``(w, h)``."""
+    return bool(0 <= uv[0] < size[0] and 0 <= uv[1] < size[1])
 
 
 def main():
@@ -120,8 +132,8 @@ def main():
     a = ap.parse_args()
     specs = [parse_pipeline(p) for p in a.pipelines]
     print("| session | seed | pipeline | measured, all in view | touching frames | measured | "
-          "error mean / max px | merged | other | measured falsely |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "error mean / max px | merged | other | measured falsely | measured, mostly hidden |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for name in a.sessions:
         marker = SESSIONS[name][1]
         for seed in a.seeds:
@@ -135,8 +147,9 @@ def main():
                 print(f"| {name} | {seed} | {res['pipeline']} | {res['measured_all']}/"
                       f"{res['all_in']} ({share:.1f} %) | {t['n']} | {t['measured']} | {err} | "
                       f"{t['merged']} | {t['other']} | {len(res['false'])}"
-                      + (f" ({', '.join(res['false'][:6])})" if res["false"] else "") + " |",
-                      flush=True)
+                      + (f" ({', '.join(res['false'][:6])})" if res["false"] else "") + " | "
+                      + (f"{len(res['hidden'])} ({'; '.join(res['hidden'][:4])})"
+                         if res["hidden"] else "0") + " |", flush=True)
 
 
 if __name__ == "__main__":

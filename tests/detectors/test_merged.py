@@ -149,14 +149,14 @@ def test_a_tip_touching_a_red_ball_is_measured_from_its_own_arc(markers):
 
 def test_a_whole_frame_search_separates_the_tip_at_the_size_the_rig_gives(markers):
     # Without a window (the tip re-acquired after a jump) the detector asks the pipeline for
-    # the tip's size where each blob lies (`Detector.marker_radius`). Measured over seeds 0-4
+    # the tip's sizes where each blob lies (`Detector.marker_radii`). Measured over seeds 0-4
     # (150 scenes): every tip a candidate, mean 0.054 px, largest 0.165 px from it, and no
     # candidate nearer the ball's centre than 22 px (without the size: 130 of 150, and the
     # ball's own centre a candidate). The bounds are about 3 times those.
     det = detector(markers)
     errs, far = [], []
     for frame, tip, r, ball, _ in _touching_scenes(30, 2):
-        det.marker_radius = lambda name, uv, r=r: r if name == "tip" else None
+        det.marker_radii = lambda name, uv, r=r: (0.8 * r, 1.2 * r) if name == "tip" else None
         c = det.detect(frame, None, ["tip"])["tip"].candidates
         assert len(c)
         errs.append(np.hypot(*(c - tip).T).min())

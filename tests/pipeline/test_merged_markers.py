@@ -98,21 +98,34 @@ def test_an_elbow_touching_leaves(leaves):
     assert measured + merged >= 0.8 * touching
 
 
-def test_the_pipeline_gives_its_detector_the_markers_size_anywhere(wide_tomatoes):
+def test_the_pipeline_gives_its_detector_the_markers_sizes_anywhere(wide_tomatoes):
     # A whole-frame search has no window to carry the size (`SearchHint.marker_radius_px`):
-    # the detector asks `marker_radius`, the calibration's size times the marker's learnt scale.
-    from scara_view.detectors.sizes import expected_radius
+    # the detector asks `marker_radii`, what the pipeline keeps of a candidate at a pixel.
+    from scara_view.detectors.sizes import UNSURE_FACTOR, expected_radius
 
     s = Session(wide_tomatoes)
     p = build_pipelines(s, [parse_pipeline("default")])[0]
     uv = np.array([480.0, 300.0])
-    assert p.detector.marker_radius("tip", uv) is None  # no scale learnt yet
+    exp = expected_radius(p._spec["tip"], uv, p.camera, p.plane)
+    # Before the tip's own scale is learnt: the calibration's size within a factor of 2.
+    unsure = p.detector.marker_radii("tip", uv)
+    assert unsure == pytest.approx((exp / UNSURE_FACTOR, exp * UNSURE_FACTOR))
     replay(s, [p])
     scale = p._size_scale["tip"].value
     assert scale is not None and 0.8 < scale < 1.25
-    exp = expected_radius(p._spec["tip"], uv, p.camera, p.plane)
-    assert p.detector.marker_radius("tip", uv) == pytest.approx(exp * scale)
-    # The size changes across the image: a tip near the camera (the image's bottom edge, where
+    lo, hi = p.detector.marker_radii("tip", uv)
+    assert lo < exp * scale < hi and hi - lo < 0.75 * (unsure[1] - unsure[0])  # narrower
+    # The sizes change across the image: a tip near the camera (the image's bottom edge, where
     # the plane passes below the lens) looks five times as large.
-    near = p.detector.marker_radius("tip", np.array([480.0, 700.0]))
-    assert near is not None and near > 2 * p.detector.marker_radius("tip", uv)
+    near = p.detector.marker_radii("tip", np.array([480.0, 700.0]))
+    assert near is not None and near[0] > 2 * hi
+    # The pipeline keeps exactly what these bounds say (`sizes.drop_misfits`).
+    from scara_view.detectors.base import MarkerObservation
+    from scara_view.detectors.sizes import drop_misfits
+
+    radii = np.array([lo - 0.01, lo + 0.01, hi - 0.01, hi + 0.01])
+    obs = MarkerObservation("tip", True, uv.copy(), 1.0, candidates=np.tile(uv, (4, 1)),
+                            candidate_scores=np.ones(4), radius_px=float(radii[0]),
+                            extra={"candidate_radii": radii})
+    kept = drop_misfits(obs, p._spec["tip"], p.camera, p.plane, scale)
+    np.testing.assert_allclose(kept.extra["candidate_radii"], radii[1:3])

@@ -149,11 +149,11 @@ class Detector(ABC):
     name: ClassVar[str] = ""
     #: Whether `detect` takes ``known`` (a sequence of `KnownBlob`); see the module docstring.
     takes_known: ClassVar[bool] = False
-    #: ``marker_radius(name, uv) -> float | None``: the marker's apparent radius (px) at a raw
-    #: pixel, where the rig's calibration and the marker's measured scale know it (what
-    #: `SearchHint.marker_radius_px` gives at a window's centre), else None. The pipeline
-    #: sets it; a detector may use it where no hint gives the size: a whole-frame search.
-    marker_radius: Callable[[str, np.ndarray], float | None] | None = None
+    #: ``marker_radii(name, uv) -> (lo, hi) | None``: the radii (px) the marker may have at a
+    #: raw pixel, from the rig's calibration and the marker's measured scale (what the pipeline
+    #: keeps: `sizes.radius_bounds`), or None where nothing knows them. The pipeline sets it;
+    #: a detector may use it where no hint gives the size: a whole-frame search.
+    marker_radii: Callable[[str, np.ndarray], tuple[float, float] | None] | None = None
 
     def __init__(self, markers: Sequence[MarkerSpec], image_size: tuple[int, int],
                  camera: CameraModel | None = None, **options):

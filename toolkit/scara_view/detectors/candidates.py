@@ -24,8 +24,6 @@ from .limb import lens_limb, not_a_circle
 from .merged import MERGED, has_corner, leaves_circle, separate
 from .shape import circularity, contour_centre, lens_circularity
 from .silhouette import pixel_rays, rough_cone
-from .sizes import SIZE_SLACK_PX
-from .sizes import SIZE_TOL as MISFIT_TOL
 from .smear import centre_blurred_or_not
 
 RUN_ON_RETRY = (0.9, 0.6)
@@ -364,7 +362,7 @@ SEPARATE_AREA = 2.0
 
 
 def separate_merged(image, cands: list[Candidate], why: str, blobs: Sequence[Blob], hint,
-                    diameter_px, camera=None, radius_at=None) -> tuple[list[Candidate], str]:
+                    diameter_px, camera=None, radii_at=None) -> tuple[list[Candidate], str]:
     """One marker's candidates with merged blobs replaced by the markers their arcs hold.
 
     A blob that is more than the marker (`Blob` s turned away as too large or
@@ -378,7 +376,7 @@ def separate_merged(image, cands: list[Candidate], why: str, blobs: Sequence[Blo
     `hint` (the tracker's prediction) only blobs near it are looked at, and
     where nothing is left and a merged blob covers the prediction, the reason
     is ``merged``; without one (a whole-frame search), every blob, for the
-    marker's whole range of sizes, or, with `radius_at`, for the marker's size
+    marker's whole range of sizes, or, with `radii_at`, for the marker's sizes
     where each blob lies.
 
     Parameters
@@ -392,20 +390,20 @@ def separate_merged(image, cands: list[Candidate], why: str, blobs: Sequence[Blo
     diameter_px : (float, float)
         The marker's accepted diameters.
     camera : CameraModel, optional
-    radius_at : callable, optional
-        ``radius_at(uv) -> float | None``: the marker's apparent radius at a
-        raw pixel (`base.Detector.marker_radius`), for a search without a
-        `hint`. Through a wide lens that size changes across the image by a
-        factor of two or more, and arcs looked for over the whole range fit
-        the marker badly and the things of its colour well.
+    radii_at : callable, optional
+        ``radii_at(uv) -> (lo, hi) | None``: the radii the marker may have at
+        a raw pixel (`base.Detector.marker_radii`), for a search without a
+        `hint`. Through a wide lens the marker's size changes across the image
+        by a factor of two to five, and arcs looked for over the whole range
+        fit the marker badly and the things of its colour well.
     """
     lo, hi = 0.5 * diameter_px[0], 0.5 * diameter_px[1]
     exp = None if hint is None else getattr(hint, "marker_radius_px", None)
-    exp = _radius(exp)
+    exp = float(exp) if exp is not None and np.isfinite(exp) and exp > 0 else None
     if exp is not None:
-        lo, hi = _size_range(lo, hi, exp, exp)
+        lo, hi = max(lo, (1 - SIZE_TOL) * exp - 1.0), min(hi, (1 + SIZE_TOL) * exp + 1.0)
     uv0 = None if hint is None else np.asarray(hint.uv, dtype=np.float64)
-    at = radius_at if hint is None else None
+    at = radii_at if hint is None else None
     reach = np.inf if hint is None else float(hint.radius) + hi
 
     def near(outline):
@@ -420,10 +418,10 @@ def separate_merged(image, cands: list[Candidate], why: str, blobs: Sequence[Blo
     if exp is not None:
         def big(c):
             return c.radius > hi
-    elif at is not None:  # larger than the pipeline lets a marker be there (`sizes.drop_misfits`)
+    elif at is not None:  # larger than the pipeline lets the marker be there
         def big(c):
-            r = _radius(at(c.uv))
-            return r is not None and c.radius - r > max(MISFIT_TOL * r, SIZE_SLACK_PX)
+            b = at(c.uv)
+            return b is not None and c.radius > b[1]
     else:
         def big(c):
             return False
@@ -436,13 +434,13 @@ def separate_merged(image, cands: list[Candidate], why: str, blobs: Sequence[Blo
     disc = np.pi * (exp if exp is not None else lo) ** 2
     for outline, whole in suspects:
         o_lo, o_hi, o_exp, o_disc = lo, hi, exp, disc
-        if at is not None:  # the marker's size where this blob lies, over its extent
-            r = [_radius(at(q)) for q in _extent(outline)]
-            r = [v for v in r if v is not None]
-            if r:
+        if at is not None:  # the marker's sizes where this blob lies, over its extent
+            b = [at(q) for q in _extent(outline)]
+            b = [v for v in b if v is not None]
+            if b:
                 # (Its area is judged against the smallest marker it may hold, as over the
                 # whole range: a marker and a crumb turned away as a whole are separated.)
-                o_lo, o_hi = _size_range(lo, hi, min(r), max(r))
+                o_lo, o_hi = max(lo, min(v[0] for v in b)), min(hi, max(v[1] for v in b))
                 o_exp, o_disc = None, np.pi * o_lo ** 2
                 if o_lo >= o_hi:
                     continue
@@ -479,16 +477,6 @@ def separate_merged(image, cands: list[Candidate], why: str, blobs: Sequence[Blo
                     f"{2 * lo:.0f}-{2 * hi:.0f} px")
     return [], why or (f"{REJECTED_SIZE}: {len(dropped)} blob(s) of its colour larger than it "
                        f"({2 * lo:.0f}-{2 * hi:.0f} px here) and no arc of one fits it")
-
-
-def _radius(value) -> float | None:
-    """A radius that is a positive number, or None."""
-    return float(value) if value is not None and np.isfinite(value) and value > 0 else None
-
-
-def _size_range(lo: float, hi: float, r_min: float, r_max: float) -> tuple[float, float]:
-    """Radii a marker of apparent radius `r_min`-`r_max` may have, within ``(lo, hi)``."""
-    return max(lo, (1 - SIZE_TOL) * r_min - 1.0), min(hi, (1 + SIZE_TOL) * r_max + 1.0)
 
 
 def _extent(outline) -> np.ndarray:

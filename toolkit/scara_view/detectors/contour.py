@@ -237,10 +237,10 @@ class ContourDetector(Detector):
                     # and a textured surface of its colour (a circuit board, a carpet) is
                     # outlines with arcs of every size in the wide range.
                     blobs = []
-                size = self.marker_radius
+                sizes = self.marker_radii
                 cands, why = separate_merged(
                     frame.image, cands, why, blobs, hints.get(name), self.diameters[name],
-                    self.camera, None if size is None else (lambda uv: size(name, uv)))
+                    self.camera, None if sizes is None else (lambda uv: sizes(name, uv)))
             return observation(name, *within_size(cands, why, self.diameters[name]))
 
         return windowed_search(self, hints, markers, search, observe)

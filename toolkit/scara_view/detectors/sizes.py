@@ -101,6 +101,21 @@ RADII_ROUGH = "radii_rough"
 UNSURE_FACTOR = 2.0
 
 
+def radius_bounds(expected, scale: float | None = None):
+    """The radii (px) a marker of the calibration's apparent radius `expected` may have.
+
+    With its measured `scale` (`SizeScale`): ``expected * scale`` give or take
+    ``max(SIZE_TOL`` of it``, SIZE_SLACK_PX)``; before it is known (None), within a
+    factor `UNSURE_FACTOR` of `expected`. What `drop_misfits` keeps. `expected`
+    may be an array; so are then the bounds ``(lo, hi)``.
+    """
+    if scale is None:
+        return expected / UNSURE_FACTOR, expected * UNSURE_FACTOR
+    e = np.asarray(expected, dtype=np.float64) * float(scale)
+    slack = np.maximum(SIZE_TOL * e, SIZE_SLACK_PX)
+    return e - slack, e + slack
+
+
 def drop_misfits(obs, spec: MarkerSpec, camera=None, plane=None, scale: float | None = None):
     """`obs` without the candidates whose size is not the marker's where they lie.
 
@@ -123,12 +138,10 @@ def drop_misfits(obs, spec: MarkerSpec, camera=None, plane=None, scale: float | 
         return obs
     radii = np.asarray(radii, dtype=np.float64)
     exp = np.array([expected_radius(spec, c, camera, plane) or np.nan for c in cands])
-    if scale is None:
-        ratio = radii / exp
-        off = (ratio > UNSURE_FACTOR) | (ratio < 1.0 / UNSURE_FACTOR)  # NaN: kept
-    else:
+    lo, hi = radius_bounds(exp, scale)
+    off = (radii < lo) | (radii > hi)  # NaN: kept
+    if scale is not None:
         exp = exp * float(scale)
-        off = np.abs(radii - exp) > np.maximum(SIZE_TOL * exp, SIZE_SLACK_PX)  # NaN: kept
     if not off.any():
         return obs
     keep = ~off

@@ -31,6 +31,7 @@ from ..detectors.sizes import (
     RADII_ROUGH,
     SizeScale,
     drop_misfits,
+    radius_bounds,
     expected_radius,
     marker_sizes,
 )
@@ -276,8 +277,8 @@ class Pipeline:
         # Each marker's measured size over the calibration's, from frames whose chain closed:
         # what a size is judged against (`sizes.drop_misfits`, `SearchHint.marker_radius_px`).
         self._size_scale = {m.name: SizeScale() for m in manifest.markers}
-        # The same size wherever a detector searches without a window (a whole-frame search).
-        self.detector.marker_radius = self._marker_radius
+        # The sizes a marker may have anywhere, for a detector's search without a window.
+        self.detector.marker_radii = self._marker_radii
         self._elbow_suspect = False
         self._frame_index = -1
         # Search windows are at least a few marker sizes and at most half the frame.
@@ -437,6 +438,16 @@ class Pipeline:
         exp = expected_radius(self._spec[m], np.asarray(uv, dtype=np.float64), self.camera,
                               self.plane)
         return None if scale is None or exp is None else exp * scale
+
+    def _marker_radii(self, m: str, uv) -> tuple[float, float] | None:
+        """The radii (px) marker `m` may have at `uv` (`sizes.radius_bounds`): what
+        `_associate` keeps of a candidate there; None without a calibration."""
+        exp = expected_radius(self._spec[m], np.asarray(uv, dtype=np.float64), self.camera,
+                              self.plane)
+        if exp is None:
+            return None
+        lo, hi = radius_bounds(exp, self._size_scale[m].value)
+        return float(lo), float(hi)
 
     def _known_blobs(self, need_base: bool) -> list[KnownBlob]:
         """The locked base's blob, for a whole-frame search that need not measure it again.
