@@ -24,7 +24,8 @@ outside the image or nothing of them seen). A marker measured in the image
 while under half of it is seen (the truth's ``visible`` cut, at 50 %; behind a
 tomato, say) is counted apart, with its share seen and its error. The
 evaluation reads only the replay's estimates and the truth, so it also runs
-against an older checkout on the sessions this script rendered (``PYTHONPATH=old/toolkit python benchmarks/merged.py``).
+against an older checkout on the sessions this script rendered
+(``PYTHONPATH=old/toolkit python benchmarks/merged.py``).
 """
 
 from __future__ import annotations

@@ -31,9 +31,9 @@ from ..detectors.sizes import (
     RADII_ROUGH,
     SizeScale,
     drop_misfits,
-    radius_bounds,
     expected_radius,
     marker_sizes,
+    radius_bounds,
 )
 from ..geometry.camera import CameraModel
 from ..geometry.kinematics import JOINT_ROLES, forward_kinematics, inverse_kinematics, joint_angles
