@@ -10,6 +10,8 @@ Modules, one concept each:
 * `shape` -- circularity of a blob, on the image or on the tangent plane; outline centres.
 * `limb` -- a sphere's centre from the colours at its limb (circle, ellipse or silhouette).
 * `smear` -- a sphere smeared by motion: seen by its edge, measured at mid-exposure.
+* `merged` -- a marker in one blob with a thing of its colour, measured from its own arc.
+* `reflection` -- a sphere's mirror image in a glossy surface under it: never the sphere.
 * `candidates` -- a colour blob measured as a candidate: mask, regrowth, size, shape, centre.
 * `search` -- search windows, coarse-to-fine for large ones.
 * `contour` -- ``contour``: the paper's mask + contour measurement, limb-fit centres.

@@ -22,6 +22,7 @@ from .base import (
 from .colour import hsv_mask, hysteresis_mask
 from .limb import lens_limb, not_a_circle
 from .merged import MERGED, has_corner, leaves_circle, separate
+from .reflection import mirror_images
 from .shape import circularity, contour_centre, lens_circularity
 from .silhouette import pixel_rays, rough_cone
 from .smear import centre_blurred_or_not
@@ -323,6 +324,15 @@ def observation(marker: str, candidates: Sequence[Candidate], reason: str,
         radius_px=float(best.radius),
         extra={"candidate_radii": np.array([c.radius for c in candidates], float), **extra},
     )
+
+
+def drop_mirror_images(image, cands: list[Candidate]) -> list[Candidate]:
+    """`cands` without those that are a ball's mirror image in a glossy surface below it
+    (`reflection.mirror_images`); the best first, as they came."""
+    if not cands:
+        return cands
+    mirror = mirror_images(image, [c.uv for c in cands], [c.radius for c in cands])
+    return [c for c, m in zip(cands, mirror, strict=True) if not m]
 
 
 def drop_out_of_view(cands, why, camera):

@@ -88,6 +88,7 @@ from .candidates import (  # noqa: F401  (re-exported: the measurement's steps, 
     RUN_ON_RETRY,
     Candidate,
     clean_mask,
+    drop_mirror_images,
     drop_out_of_view,
     find_candidates,
     observation,
@@ -166,6 +167,10 @@ class ContourDetector(Detector):
         Measure a marker merged with something of its colour from its own
         arc of the blob (`merged`; needs the tracker's prediction), or turn
         it away as ``merged``; default True (False with ``preset='paper'``).
+    mirrors : bool
+        Drop a candidate that is a ball's mirror image in a glossy surface,
+        right under the ball (`reflection.mirror_images`); default True
+        (False with ``preset='paper'``).
     """
 
     name = "contour"
@@ -177,7 +182,7 @@ class ContourDetector(Detector):
                  close_px: int | None = None, grow=_UNSET, coarse: int | None = None,
                  preset: str | None = None, min_diameter_px: float | None = None,
                  max_diameter_px: float | None = None, separate: bool | None = None,
-                 **options):
+                 mirrors: bool | None = None, **options):
         super().__init__(markers, image_size, camera, **options)
         if preset not in (None, "paper"):
             raise ValueError(f"unknown contour preset {preset!r}; valid: paper")
@@ -190,6 +195,7 @@ class ContourDetector(Detector):
         if separate is None:
             separate = preset != "paper"
         self.separate = bool(separate)
+        self.mirrors = bool(preset != "paper" if mirrors is None else mirrors)
         centre = "limb" if centre is None else centre
         grow = (0.7, 0.3) if grow is _UNSET else grow
         self.preset = preset
@@ -241,6 +247,8 @@ class ContourDetector(Detector):
                 cands, why = separate_merged(
                     frame.image, cands, why, blobs, hints.get(name), self.diameters[name],
                     self.camera, None if sizes is None else (lambda uv: sizes(name, uv)))
+            if self.mirrors:
+                cands = drop_mirror_images(frame.image, cands)
             return observation(name, *within_size(cands, why, self.diameters[name]))
 
         return windowed_search(self, hints, markers, search, observe)
