@@ -25,7 +25,7 @@ which is also how distractors (a tomato, a leaf) are turned away.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -159,6 +159,11 @@ class Detector(ABC):
     name: ClassVar[str] = ""
     #: Whether `detect` takes ``known`` (a sequence of `KnownBlob`); see the module docstring.
     takes_known: ClassVar[bool] = False
+    #: ``marker_radii(name, uv) -> (lo, hi) | None``: the radii (px) the marker may have at a
+    #: raw pixel, from the rig's calibration and the marker's measured scale (what the pipeline
+    #: keeps: `sizes.radius_bounds`), or None where nothing knows them. The pipeline sets it;
+    #: a detector may use it where no hint gives the size: a whole-frame search.
+    marker_radii: Callable[[str, np.ndarray], tuple[float, float] | None] | None = None
 
     def __init__(self, markers: Sequence[MarkerSpec], image_size: tuple[int, int],
                  camera: CameraModel | None = None, **options):

@@ -22,6 +22,7 @@ from .base import (
 from .colour import hsv_mask, hysteresis_mask
 from .limb import lens_limb, not_a_circle
 from .merged import MERGED, has_corner, leaves_circle, separate
+from .reflection import mirror_images
 from .shape import circularity, contour_centre, lens_circularity
 from .silhouette import pixel_rays, rough_cone
 from .smear import capsule_roundness, smeared_centre
@@ -340,6 +341,15 @@ def observation(marker: str, candidates: Sequence[Candidate], reason: str,
     )
 
 
+def drop_mirror_images(image, cands: list[Candidate]) -> list[Candidate]:
+    """`cands` without those that are a ball's mirror image in a glossy surface below it
+    (`reflection.mirror_images`); the best first, as they came."""
+    if not cands:
+        return cands
+    mirror = mirror_images(image, [c.uv for c in cands], [c.radius for c in cands])
+    return [c for c, m in zip(cands, mirror, strict=True) if not m]
+
+
 def drop_out_of_view(cands, why, camera):
     """Drop candidates outside the fisheye circle (folded-over image there)."""
     if camera is None or not cands:
@@ -377,7 +387,7 @@ SEPARATE_AREA = 2.0
 
 
 def separate_merged(image, cands: list[Candidate], why: str, blobs: Sequence[Blob], hint,
-                    diameter_px, camera=None) -> tuple[list[Candidate], str]:
+                    diameter_px, camera=None, radii_at=None) -> tuple[list[Candidate], str]:
     """One marker's candidates with merged blobs replaced by the markers their arcs hold.
 
     A blob that is more than the marker (`Blob` s turned away as too large or
@@ -391,7 +401,8 @@ def separate_merged(image, cands: list[Candidate], why: str, blobs: Sequence[Blo
     `hint` (the tracker's prediction) only blobs near it are looked at, and
     where nothing is left and a merged blob covers the prediction, the reason
     is ``merged``; without one (a whole-frame search), every blob, for the
-    marker's whole range of sizes.
+    marker's whole range of sizes, or, with `radii_at`, for the marker's sizes
+    where each blob lies.
 
     Parameters
     ----------
@@ -404,6 +415,12 @@ def separate_merged(image, cands: list[Candidate], why: str, blobs: Sequence[Blo
     diameter_px : (float, float)
         The marker's accepted diameters.
     camera : CameraModel, optional
+    radii_at : callable, optional
+        ``radii_at(uv) -> (lo, hi) | None``: the radii the marker may have at
+        a raw pixel (`base.Detector.marker_radii`), for a search without a
+        `hint`. Through a wide lens the marker's size changes across the image
+        by a factor of two to five, and arcs looked for over the whole range
+        fit the marker badly and the things of its colour well.
     """
     lo, hi = 0.5 * diameter_px[0], 0.5 * diameter_px[1]
     exp = None if hint is None else getattr(hint, "marker_radius_px", None)
@@ -411,19 +428,25 @@ def separate_merged(image, cands: list[Candidate], why: str, blobs: Sequence[Blo
     if exp is not None:
         lo, hi = max(lo, (1 - SIZE_TOL) * exp - 1.0), min(hi, (1 + SIZE_TOL) * exp + 1.0)
     uv0 = None if hint is None else np.asarray(hint.uv, dtype=np.float64)
+    at = radii_at if hint is None else None
     reach = np.inf if hint is None else float(hint.radius) + hi
 
     def near(outline):
         return outline is not None and (uv0 is None or np.hypot(*(outline - uv0).T).min() <= reach)
 
     # Candidates that are more than the marker, with their outlines, and the blobs turned away.
-    # With the marker's size here known, a candidate larger than it holds more than the marker.
-    # Without (a whole-frame search), one whose outline bends in somewhere (`merged.has_corner`)
+    # With the marker's size here known (at the prediction, or with `radius_at` where the
+    # candidate lies), a candidate larger than it holds more than the marker.
+    # Without, one whose outline bends in somewhere (`merged.has_corner`)
     # may: the marker in front of a larger thing, or behind it. (A candidate outside the
     # marker's range is `within_size`'s to drop.)
     if exp is not None:
         def big(c):
             return c.radius > hi
+    elif at is not None:  # larger than the pipeline lets the marker be there
+        def big(c):
+            b = at(c.uv)
+            return b is not None and c.radius > b[1]
     else:
         def big(c):
             return False
@@ -435,13 +458,25 @@ def separate_merged(image, cands: list[Candidate], why: str, blobs: Sequence[Blo
     found, dropped = [], []
     disc = np.pi * (exp if exp is not None else lo) ** 2
     for outline, whole in suspects:
+        o_lo, o_hi, o_exp, o_disc = lo, hi, exp, disc
+        if at is not None:  # the marker's sizes where this blob lies, over its extent
+            b = [at(q) for q in _extent(outline)]
+            b = [v for v in b if v is not None]
+            if b:
+                # (Its area is judged against the smallest marker it may hold, as over the
+                # whole range: a marker and a crumb turned away as a whole are separated.)
+                o_lo, o_hi = max(lo, min(v[0] for v in b)), min(hi, max(v[1] for v in b))
+                o_exp, o_disc = None, np.pi * o_lo ** 2
+                if o_lo >= o_hi:
+                    continue
         # Less than twice the marker's area is the marker and a crumb at most, or one thing
         # (a far leaf, its midrib notching both ends): not separated.
-        if cv2.contourArea(outline.astype(np.float32)) < SEPARATE_AREA * disc:
+        if cv2.contourArea(outline.astype(np.float32)) < SEPARATE_AREA * o_disc:
             continue
         arcs = [Candidate(s.uv, s.radius, float(np.pi * s.radius ** 2), 1.0,
                           float(np.clip(s.support, 0, 1)), separated=True)
-                for s in separate(image, outline, (lo, hi), camera, near=uv0, expected=exp)]
+                for s in separate(image, outline, (o_lo, o_hi), camera, near=uv0,
+                                  expected=o_exp)]
         # Two blobs that run on into each other are regrown into the same one: its arcs once.
         found += [a for a in arcs if all(np.hypot(*(a.uv - f.uv)) > 1.0 for f in found)]
         # A whole blob's own candidate goes when its arcs were separated, when it is larger
@@ -467,3 +502,11 @@ def separate_merged(image, cands: list[Candidate], why: str, blobs: Sequence[Blo
                     f"{2 * lo:.0f}-{2 * hi:.0f} px")
     return [], why or (f"{REJECTED_SIZE}: {len(dropped)} blob(s) of its colour larger than it "
                        f"({2 * lo:.0f}-{2 * hi:.0f} px here) and no arc of one fits it")
+
+
+def _extent(outline) -> np.ndarray:
+    """An outline's centroid and its four extreme points: where its marker may lie."""
+    p = np.asarray(outline, dtype=np.float64).reshape(-1, 2)
+    ext = [p[np.argmin(p[:, 0])], p[np.argmax(p[:, 0])], p[np.argmin(p[:, 1])],
+           p[np.argmax(p[:, 1])]]
+    return np.vstack([p.mean(axis=0), *ext])

@@ -33,6 +33,7 @@ from ..detectors.sizes import (
     drop_misfits,
     expected_radius,
     marker_sizes,
+    radius_bounds,
 )
 from ..geometry.camera import CameraModel
 from ..geometry.kinematics import JOINT_ROLES, forward_kinematics, inverse_kinematics, joint_angles
@@ -287,6 +288,8 @@ class Pipeline:
         # Each marker's measured size over the calibration's, from frames whose chain closed:
         # what a size is judged against (`sizes.drop_misfits`, `SearchHint.marker_radius_px`).
         self._size_scale = {m.name: SizeScale() for m in manifest.markers}
+        # The sizes a marker may have anywhere, for a detector's search without a window.
+        self.detector.marker_radii = self._marker_radii
         self._elbow_suspect = False
         self._frame_index = -1
         self._prev_t: float | None = None  # the last frame's time: what a smear may span
@@ -449,6 +452,16 @@ class Pipeline:
         exp = expected_radius(self._spec[m], np.asarray(uv, dtype=np.float64), self.camera,
                               self.plane)
         return None if scale is None or exp is None else exp * scale
+
+    def _marker_radii(self, m: str, uv) -> tuple[float, float] | None:
+        """The radii (px) marker `m` may have at `uv` (`sizes.radius_bounds`): what
+        `_associate` keeps of a candidate there; None without a calibration."""
+        exp = expected_radius(self._spec[m], np.asarray(uv, dtype=np.float64), self.camera,
+                              self.plane)
+        if exp is None:
+            return None
+        lo, hi = radius_bounds(exp, self._size_scale[m].value)
+        return float(lo), float(hi)
 
     def _known_blobs(self, need_base: bool) -> list[KnownBlob]:
         """The locked base's blob, for a whole-frame search that need not measure it again.
