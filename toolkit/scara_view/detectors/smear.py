@@ -243,12 +243,23 @@ def fit_ramps(theta, widths, max_length: float, min_rays: int = 12, cap_px: floa
         return None
     th, w = np.asarray(theta, dtype=np.float64)[ok], np.asarray(widths, dtype=np.float64)[ok]
     w2 = w * w
+    n = len(w)
+    kth = [n // 2 - 1, n // 2] if n % 2 == 0 else [n // 2]
 
     def best(phis, bs):
         c2 = np.cos(th[None, :] - phis[:, None]) ** 2                      # (P, N)
-        q = 0.25 * bs[None, :, None] ** 2 * c2[:, None, :]                 # (P, B, N)
-        w0sq = np.maximum(np.median(w2 - q, axis=2), 0.0)[..., None]
-        cost = np.minimum(np.abs(np.sqrt(w0sq + q) - w), cap_px).sum(axis=2)
+        q = (0.25 * bs ** 2)[None, :, None] * c2[:, None, :]               # (P, B, N)
+        # w0^2: the median over the rays of w^2 - q (as np.median: the middle one, or the mean
+        # of the middle two), partitioned in place.
+        d = np.subtract(w2, q)
+        d.partition(kth, axis=2)
+        med = d[..., kth[0]] if len(kth) == 1 else (d[..., kth[0]] + d[..., kth[1]]) / 2.0
+        np.add(q, np.maximum(med, 0.0)[..., None], out=q)
+        np.sqrt(q, out=q)
+        np.subtract(q, w, out=q)
+        np.abs(q, out=q)
+        np.minimum(q, cap_px, out=q)
+        cost = q.sum(axis=2)
         i, j = np.unravel_index(int(np.argmin(cost)), cost.shape)
         return float(phis[i]), float(bs[j])
 
@@ -444,20 +455,22 @@ def smeared_centre(image, outline, uv, radius, camera=None, expected_radius: flo
     float. Returns ``(centre, radius, share, smear)``, the smear ``(centre,
     radius, length, angle)`` or None.
 
-    With the sphere's size known, the smear's circle is started at it.
+    With the sphere's size known, the smear's circle is started at it. The
+    disc model is measured only where it has a share (below 1).
     """
     from .limb import refine_limb
 
-    if disc is None:
-        c, r, _ = refine_limb(image, uv, radius, camera=camera)
-    else:
-        c, r = disc
-    c, r = np.asarray(c, dtype=np.float64), float(r)
     known = expected_radius is not None and np.isfinite(expected_radius) and expected_radius > 0
     R = float(expected_radius) if known else None
     # Where the lens draws the sphere elongated, the outline's elongation says nothing of a smear.
     w, smear = smear_share(image, outline, fallback=disc is None,
                            band_px=SMEAR_BAND_PX if disc is None else LENS_SMEAR_BAND_PX)
+    if w < 1.0:  # the disc model's centre has a share (not measured where it has none)
+        if disc is None:
+            c, r, _ = refine_limb(image, uv, radius, camera=camera)
+        else:
+            c, r = disc
+        c, r = np.asarray(c, dtype=np.float64), float(r)
     if w <= 0.0:
         return c, r, 0.0, None
     # Started at the sphere's size where it is known: the outline's half-width overstates it
