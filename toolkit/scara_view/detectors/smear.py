@@ -246,25 +246,58 @@ def fit_ramps(theta, widths, max_length: float, min_rays: int = 12, cap_px: floa
     n = len(w)
     kth = [n // 2 - 1, n // 2] if n % 2 == 0 else [n // 2]
 
-    def best(phis, bs):
-        c2 = np.cos(th[None, :] - phis[:, None]) ** 2                      # (P, N)
-        q = (0.25 * bs ** 2)[None, :, None] * c2[:, None, :]               # (P, B, N)
+    def costs(c2, qb):
+        """The fit's cost of each grid cell: ``c2`` its rays' ``cos^2`` (K, N), ``qb`` its
+        ``b^2 / 4`` (K,)."""
+        q = qb[:, None] * c2
         # w0^2: the median over the rays of w^2 - q (as np.median: the middle one, or the mean
         # of the middle two), partitioned in place.
         d = np.subtract(w2, q)
-        d.partition(kth, axis=2)
-        med = d[..., kth[0]] if len(kth) == 1 else (d[..., kth[0]] + d[..., kth[1]]) / 2.0
-        np.add(q, np.maximum(med, 0.0)[..., None], out=q)
+        d.partition(kth, axis=1)
+        med = d[:, kth[0]] if len(kth) == 1 else (d[:, kth[0]] + d[:, kth[1]]) / 2.0
+        np.add(q, np.maximum(med, 0.0)[:, None], out=q)
         np.sqrt(q, out=q)
         np.subtract(q, w, out=q)
         np.abs(q, out=q)
         np.minimum(q, cap_px, out=q)
-        cost = q.sum(axis=2)
-        i, j = np.unravel_index(int(np.argmin(cost)), cost.shape)
+        return q.sum(axis=1)
+
+    def best(phis, bs, prune=False):
+        c2 = np.cos(th[None, :] - phis[:, None]) ** 2                      # (P, N)
+        qb = 0.25 * bs ** 2
+        P, B = len(phis), len(bs)
+        if not prune:
+            cell = np.arange(P * B)
+            cost = costs(np.repeat(c2, B, axis=0), np.tile(qb, P))
+        else:
+            # Each ray's misfit is at least what its smear alone, b |cos| / 2, overruns its width
+            # by (w0^2 >= 0), capped: a lower bound of each cell's cost, rising with b. Cells are
+            # costed in order of their bound until the next bound exceeds the best cost found:
+            # none after it can be the least (nor tie with it), and the least is the full grid's.
+            half = np.abs(np.cos(th[None, :] - phis[:, None]))              # (P, N)
+            lb = np.clip((0.5 * bs)[None, :, None] * half[:, None, :] - w, 0.0, cap_px).sum(axis=2)
+            order = np.argsort(lb, axis=None, kind="stable")
+            lbs = lb.ravel()[order]
+            got, done, top_cost = [], 0, np.inf
+            chunk = max(P, len(order) // 8)
+            while done < len(order) and lbs[done] <= top_cost + 1e-9:
+                end = min(len(order), done + chunk)
+                end = done + int(np.searchsorted(lbs[done:end], top_cost + 1e-9, side="right"))
+                idx = order[done:end]
+                c = costs(c2[idx // B], qb[idx % B])
+                got.append((idx, c))
+                top_cost = min(top_cost, float(c.min()))
+                done = end
+            cell = np.concatenate([g[0] for g in got])
+            cost = np.concatenate([g[1] for g in got])
+        m = cost.min()
+        k = int(cell[cost == m].min())      # the first of the least, as np.argmin over the grid
+        i, j = divmod(k, B)
         return float(phis[i]), float(bs[j])
 
     top = max(float(max_length), 1.0)
-    phi, b = best(np.radians(np.arange(0.0, 180.0, 6.0)), np.arange(0.0, top + 1e-9, 0.5))
+    phi, b = best(np.radians(np.arange(0.0, 180.0, 6.0)), np.arange(0.0, top + 1e-9, 0.5),
+                  prune=True)
     phi, b = best(phi + np.radians(np.arange(-4.5, 4.6, 1.5)),
                   np.clip(b + np.arange(-0.5, 0.51, 0.125), 0.0, top))
     phi = float(phi % np.pi)
