@@ -127,7 +127,7 @@ def edge_softness(image, centre, radius, length, angle) -> float:
     def steep(angles, r):
         rays = np.column_stack([np.cos(angles), np.sin(angles)])
         v = edge_sharpness(image, centre, r, rays, reach)
-        return float(np.nanmedian(v)) if np.isfinite(v).sum() >= 2 else np.nan
+        return _median(v[~np.isnan(v)]) if np.isfinite(v).sum() >= 2 else np.nan
 
     front = steep(angle + spread, radius + 0.5 * length)
     back = steep(angle + np.pi + spread, radius + 0.5 * length)
@@ -309,13 +309,13 @@ def fit_ramps(theta, widths, max_length: float, min_rays: int = 12, cap_px: floa
     # The sides: the rays across the motion, on either side (one may be shaded).
     across = (th - phi) % (2 * np.pi)
     left, right = np.abs(across - np.pi / 2) < near, np.abs(across - 1.5 * np.pi) < near
-    sides = [float(np.median(w[k])) for k in (left, right) if k.sum() >= min_side_rays]
+    sides = [_median(w[k]) for k in (left, right) if k.sum() >= min_side_rays]
     if b > 0.0 and sides:
         # Each end must be softer than the sharper side by half what the fit says at least: a
         # few wide rays on one side (a textured background, a link's edge) are no smear.
         w0 = min(sides)
         want = 0.5 * (np.sqrt(w0 * w0 + 0.25 * b * b) - w0)
-        if min(np.median(w[front]), np.median(w[back])) - w0 < want:
+        if min(_median(w[front]), _median(w[back])) - w0 < want:
             return 0.0, phi
     return b, phi
 
@@ -427,6 +427,18 @@ def capsule_roundness(image, outline, expected_radius: float | None = None, moti
     area = cv2.contourArea(f32) + 0.5 * cv2.arcLength(f32, True)
     solidity = min(1.0, area / hull) if hull > 0 else 0.0
     return float(np.sqrt(lmin / lmax) * solidity)
+
+
+def _median(x) -> float:
+    """`np.median` of a small 1-D array, from one sort (the middle value, or the mean of the
+    middle two; NaN when empty or with a NaN): np.median's own overhead was most of its cost on
+    the few dozen values it is asked for here."""
+    s = np.sort(np.asarray(x, dtype=np.float64).ravel())
+    n = len(s)
+    if n == 0 or np.isnan(s[-1]):
+        return float("nan")
+    h = n // 2
+    return float(s[h]) if n % 2 else float((s[h - 1] + s[h]) / 2.0)
 
 
 def _angle_off(a: float, b: float) -> float:
@@ -578,7 +590,7 @@ def fit_circle_inliers(points, centre, radius, kept, spread: float = 2.5, floor_
     c, r, k = np.asarray(centre, dtype=np.float64), float(radius), kept
     for _ in range(rounds):
         res = np.hypot(*(p - c).T) - r
-        s = 1.4826 * float(np.median(np.abs(res - np.median(res))))
+        s = 1.4826 * _median(np.abs(res - _median(res)))
         new = np.abs(res) <= max(floor_px, spread * s)
         if new.sum() < min_points:
             break
