@@ -185,38 +185,51 @@ def ramp_widths(image, centre, radius: float, band, n_rays: int = 48, step: floa
     o = np.broadcast_to(off[None, :], (n_rays, len(off)))
     inner, outer = o <= -band, o >= band
     lines = _line_fits(off, prof, np.stack([inner, outer]))
-    M, B = _line_values(lines, off, 0), _line_values(lines, off, 1)   # (n_rays, L, C)
+    # The rays' colours at the rough edge first: those with too little contrast, or a shading
+    # that reads as a ramp, are out whatever their ramps, and the rest is worked out on the
+    # others' samples within the band alone (where everything below looks).
+    k0 = int(np.searchsorted(off, 0.0))
+    at0 = off[k0:k0 + 1]
+    M0, B0 = _line_values(lines, at0, 0)[:, 0], _line_values(lines, at0, 1)[:, 0]  # (n_rays, C)
+    d0 = M0 - B0
+    dd0 = np.maximum((d0 * d0).sum(axis=1), 1e-9)
+    ok = inside_img & (np.sqrt(dd0) >= min_contrast)
+    # How far the marker's shading (k M, k < 1) moves a towards the background: (1 - k) kappa.
+    kappa = (M0 * (M0 - B0)).sum(axis=1) / dd0
+    ok &= kappa < SHADE_KAPPA
+    rows = np.flatnonzero(ok)
+    if len(rows) == 0:
+        return theta, widths
+    cols = np.flatnonzero(np.abs(off) <= band)
+    c0, c1 = int(cols[0]), int(cols[-1]) + 1                 # the band: off[c0:c1]
+    sub = tuple(x[:, rows] for x in lines)
+    offm = off[c0:c1]
+    M, B = _line_values(sub, offm, 0), _line_values(sub, offm, 1)   # (K, Lm, C)
+    pr = prof[rows, c0:c1]
     d = M - B
     dd = np.maximum((d * d).sum(axis=2), 1e-9)
-    a = ((prof - B) * d).sum(axis=2) / dd
-    res = np.sqrt(((prof - B - a[..., None] * d) ** 2).sum(axis=2) / dd)
-    k0 = int(np.searchsorted(off, 0.0))
-    M0, B0 = M[:, k0], B[:, k0]
-    ok = inside_img & (np.sqrt(dd[:, k0]) >= min_contrast)
-    # How far the marker's shading (k M, k < 1) moves a towards the background: (1 - k) kappa.
-    kappa = (M0 * (M0 - B0)).sum(axis=1) / dd[:, k0]
-    ok &= kappa < SHADE_KAPPA
-    mid = np.abs(o) <= band
+    a = ((pr - B) * d).sum(axis=2) / dd
+    res = np.sqrt(((pr - B - a[..., None] * d) ** 2).sum(axis=2) / dd)
     above = a >= 0.5
-    cross = above[:, :-1] & ~above[:, 1:] & mid[:, :-1] & mid[:, 1:]
-    ok &= cross.sum(axis=1) == 1
+    cross = above[:, :-1] & ~above[:, 1:]
+    good = cross.sum(axis=1) == 1
     k = np.argmax(cross, axis=1)
-    idx = np.arange(len(off))[None, :]
-    hi = (a >= 0.75) & (idx <= k[:, None]) & mid
-    lo = (a <= 0.25) & (idx > k[:, None]) & mid
-    ok &= hi.any(axis=1) & lo.any(axis=1)
-    i75 = len(off) - 1 - np.argmax(hi[:, ::-1], axis=1)
+    idx = np.arange(c1 - c0)[None, :]
+    hi = (a >= 0.75) & (idx <= k[:, None])
+    lo = (a <= 0.25) & (idx > k[:, None])
+    good &= hi.any(axis=1) & lo.any(axis=1)
+    i75 = c1 - c0 - 1 - np.argmax(hi[:, ::-1], axis=1)
     i25 = np.argmax(lo, axis=1)
     span = (idx >= i75[:, None]) & (idx <= i25[:, None])
-    ok &= np.where(span, res, 0.0).max(axis=1) <= MIX_RESIDUAL
-    ok &= (i75 < len(off) - 1) & (i25 > 0)
-    rows = np.arange(n_rays)
-    i75c, i25c = np.clip(i75, 0, len(off) - 2), np.clip(i25, 1, len(off) - 1)
-    a75, a75n = a[rows, i75c], a[rows, i75c + 1]
-    a25p, a25 = a[rows, i25c - 1], a[rows, i25c]
-    r75 = off[i75c] + (a75 - 0.75) / np.maximum(a75 - a75n, 1e-9) * step
-    r25 = off[i25c - 1] + (a25p - 0.25) / np.maximum(a25p - a25, 1e-9) * step
-    widths[ok] = (r25 - r75)[ok]
+    good &= np.where(span, res, 0.0).max(axis=1) <= MIX_RESIDUAL
+    # (A ray's 75 % and 25 % points lie inside the band, never at the ends of its samples.)
+    ks = np.arange(len(rows))
+    i75c, i25c = np.clip(i75, 0, c1 - c0 - 2), np.clip(i25, 1, c1 - c0 - 1)
+    a75, a75n = a[ks, i75c], a[ks, i75c + 1]
+    a25p, a25 = a[ks, i25c - 1], a[ks, i25c]
+    r75 = off[c0 + i75c] + (a75 - 0.75) / np.maximum(a75 - a75n, 1e-9) * step
+    r25 = off[c0 + i25c - 1] + (a25p - 0.25) / np.maximum(a25p - a25, 1e-9) * step
+    widths[rows[good]] = (r25 - r75)[good]
     return theta, widths
 
 
