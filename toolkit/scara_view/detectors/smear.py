@@ -287,8 +287,11 @@ def fit_ramps(theta, widths, max_length: float, min_rays: int = 12, cap_px: floa
             # by (w0^2 >= 0), capped: a lower bound of each cell's cost, rising with b. Cells are
             # costed in order of their bound until the next bound exceeds the best cost found:
             # none after it can be the least (nor tie with it), and the least is the full grid's.
+            # The bound is taken at every fourth length and held up to the next (it rises with b).
             half = np.abs(np.cos(th[None, :] - phis[:, None]))              # (P, N)
-            lb = np.clip((0.5 * bs)[None, :, None] * half[:, None, :] - w, 0.0, cap_px).sum(axis=2)
+            lb = np.clip((0.5 * bs[::4])[None, :, None] * half[:, None, :] - w, 0.0,
+                         cap_px).sum(axis=2)
+            lb = np.repeat(lb, 4, axis=1)[:, :B]
             order = np.argsort(lb, axis=None, kind="stable")
             lbs = lb.ravel()[order]
             got, done, top_cost = [], 0, np.inf
