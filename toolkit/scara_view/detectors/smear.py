@@ -604,12 +604,15 @@ def fit_circle_inliers(points, centre, radius, kept, spread: float = 2.5, floor_
     kept)``, the input's where fewer than `min_points` would be left."""
     p = np.asarray(points, dtype=np.float64)
     c, r, k = np.asarray(centre, dtype=np.float64), float(radius), kept
+    refitted = False
     for _ in range(rounds):
         res = np.hypot(*(p - c).T) - r
         s = 1.4826 * _median(np.abs(res - _median(res)))
         new = np.abs(res) <= max(floor_px, spread * s)
         if new.sum() < min_points:
             break
+        if refitted and np.array_equal(new, k):
+            break  # the same points: the same circle again
         c, r, _ = fit_circle(p[new])
-        k = new
+        k, refitted = new, True
     return c, r, k
