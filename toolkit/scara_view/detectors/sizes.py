@@ -17,7 +17,7 @@ still win).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -82,6 +82,36 @@ def expected_radius(spec: MarkerSpec, uv, camera=None, plane=None) -> float | No
     return r if np.isfinite(r) and r > 0 else None
 
 
+class ExpectedRadii:
+    """`expected_radius` through one calibration, each answer kept for the pixels asked again.
+
+    A pipeline asks the same pixels several times a frame: each candidate in every
+    association pass (`drop_misfits`, once more for each whole-frame retry), then the
+    chosen one where its size is learnt (`SizeScale.add`); each answer projects a
+    sphere's outline through the lens (about 0.25 ms). The answer is a function of
+    the pixel and the diameter alone, so one kept for the same pixel to the last bit
+    is the one `expected_radius` gives. At most `KEEP` answers are kept (then all
+    are forgotten): a frame asks a few.
+    """
+
+    KEEP = 256
+
+    def __init__(self, camera=None, plane=None):
+        self.camera, self.plane = camera, plane
+        self._known: dict[tuple[float, bytes], float | None] = {}
+
+    def __call__(self, spec: MarkerSpec, uv) -> float | None:
+        uv = np.asarray(uv, dtype=np.float64)
+        key = (float(spec.diameter_mm), uv.tobytes())
+        if key in self._known:
+            return self._known[key]
+        r = expected_radius(spec, uv, self.camera, self.plane)
+        if len(self._known) >= self.KEEP:
+            self._known.clear()
+        self._known[key] = r
+        return r
+
+
 #: A candidate whose radius differs from the marker's apparent radius where it lies by more than
 #: this share (and `SIZE_SLACK_PX`) is not the marker (`drop_misfits`). Measured markers lie within
 #: 0.93-1.15 times it on the simulator's sessions (165-degree and the rig's own lens, 960x720 and
@@ -101,7 +131,8 @@ RADII_ROUGH = "radii_rough"
 UNSURE_FACTOR = 2.0
 
 
-def drop_misfits(obs, spec: MarkerSpec, camera=None, plane=None, scale: float | None = None):
+def drop_misfits(obs, spec: MarkerSpec, camera=None, plane=None, scale: float | None = None,
+                 expected: Callable | None = None):
     """`obs` without the candidates whose size is not the marker's where they lie.
 
     Each candidate's radius (``extra["candidate_radii"]``) is compared with the
@@ -112,7 +143,9 @@ def drop_misfits(obs, spec: MarkerSpec, camera=None, plane=None, scale: float | 
     times off is turned away. Without a calibration, or radii, `obs` comes
     back as it is, and so it does where the radii are rough (`RADII_ROUGH`).
     When no candidate is left the result is a ``rejected-size`` miss that
-    names the sizes.
+    names the sizes. `expected` is ``expected(spec, uv)``, `expected_radius`
+    through `camera` and `plane` (an `ExpectedRadii` of them, which keeps its
+    answers); default `expected_radius` itself.
     """
     from .base import REJECTED_SIZE, MarkerObservation
 
@@ -122,7 +155,10 @@ def drop_misfits(obs, spec: MarkerSpec, camera=None, plane=None, scale: float | 
             or not len(cands) or obs.extra.get(RADII_ROUGH, False)):
         return obs
     radii = np.asarray(radii, dtype=np.float64)
-    exp = np.array([expected_radius(spec, c, camera, plane) or np.nan for c in cands])
+    if expected is None:
+        def expected(spec, uv):
+            return expected_radius(spec, uv, camera, plane)
+    exp = np.array([expected(spec, c) or np.nan for c in cands])
     if scale is None:
         ratio = radii / exp
         off = (ratio > UNSURE_FACTOR) | (ratio < 1.0 / UNSURE_FACTOR)  # NaN: kept
@@ -166,8 +202,11 @@ class SizeScale:
         self.least, self.keep = int(least), int(keep)
         self._ratios: list[float] = []
 
-    def add(self, radius_px: float, spec: MarkerSpec, uv, camera=None, plane=None) -> None:
-        exp = expected_radius(spec, uv, camera, plane)
+    def add(self, radius_px: float, spec: MarkerSpec, uv, camera=None, plane=None,
+            expected: Callable | None = None) -> None:
+        """Take a measured radius at `uv`; `expected` as for `drop_misfits`."""
+        exp = (expected_radius(spec, uv, camera, plane) if expected is None
+               else expected(spec, uv))
         if exp is None or not np.isfinite(radius_px) or radius_px <= 0:
             return
         self._ratios = (self._ratios + [float(radius_px) / exp])[-self.keep:]

@@ -29,9 +29,9 @@ from ..detectors.base import (
 )
 from ..detectors.sizes import (
     RADII_ROUGH,
+    ExpectedRadii,
     SizeScale,
     drop_misfits,
-    expected_radius,
     marker_sizes,
 )
 from ..geometry.camera import CameraModel
@@ -276,6 +276,7 @@ class Pipeline:
         # Each marker's measured size over the calibration's, from frames whose chain closed:
         # what a size is judged against (`sizes.drop_misfits`, `SearchHint.marker_radius_px`).
         self._size_scale = {m.name: SizeScale() for m in manifest.markers}
+        self._expected = ExpectedRadii(self.camera, self.plane)  # the calibration's, kept
         self._elbow_suspect = False
         self._frame_index = -1
         # Search windows are at least a few marker sizes and at most half the frame.
@@ -423,7 +424,7 @@ class Pipeline:
                 self._verified[m] = True
                 if not obs[m].extra.get(RADII_ROUGH, False):
                     self._size_scale[m].add(_chosen_radius(obs[m]), self._spec[m], obs[m].uv,
-                                            self.camera, self.plane)
+                                            expected=self._expected)
                 self._memory.learn(m, obs[m].candidates, obs[m].uv, frame.index,
                                    obs[m].radius_px)
 
@@ -432,8 +433,7 @@ class Pipeline:
         or None until that scale is known (a wrong diameter_mm or plane would otherwise make
         the marker itself look merged or too large)."""
         scale = self._size_scale[m].value
-        exp = expected_radius(self._spec[m], np.asarray(uv, dtype=np.float64), self.camera,
-                              self.plane)
+        exp = self._expected(self._spec[m], uv)
         return None if scale is None or exp is None else exp * scale
 
     def _known_blobs(self, need_base: bool) -> list[KnownBlob]:
@@ -457,7 +457,8 @@ class Pipeline:
         cam, plane = self.camera, self.plane
         # A candidate of another size than the marker's where it lies is not the marker.
         for m in (elbow_name, tip_name):
-            obs[m] = drop_misfits(obs[m], self._spec[m], cam, plane, self._size_scale[m].value)
+            obs[m] = drop_misfits(obs[m], self._spec[m], cam, plane, self._size_scale[m].value,
+                                  expected=self._expected)
 
         def pr(m):
             p = prior.get(m)
