@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry.camera import cross3
 from .circle import limb_points
 
 
@@ -49,19 +50,13 @@ def pixel_rays(camera, uv) -> np.ndarray:
     return rays / np.linalg.norm(rays, axis=1, keepdims=True)
 
 
-def _cross(a, b) -> np.ndarray:
-    """``a x b`` of two 3-vectors (the terms of `np.cross`, without its overhead on one pair)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
-
-
 def _basis(axis) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors orthogonal to `axis` and to each other (``e1`` in the image's u sense)."""
     a = np.asarray(axis, dtype=np.float64)
     ref = np.array([0.0, 1.0, 0.0]) if abs(a[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    e1 = _cross(ref, a)
+    e1 = cross3(ref, a)
     e1 /= np.linalg.norm(e1)
-    return e1, _cross(a, e1)
+    return e1, cross3(a, e1)
 
 
 def cone_rays(axis, half_angle: float, n: int = 48) -> np.ndarray:

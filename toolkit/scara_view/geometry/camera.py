@@ -33,6 +33,13 @@ _UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-
 _EYE3 = np.eye(3)
 
 
+def cross3(a, b) -> np.ndarray:
+    """``a x b`` of two 3-vectors: the terms of `np.cross` (the same floats), without its
+    overhead on one pair (tens of microseconds, more than the arithmetic)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 @dataclass(frozen=True, eq=False)
 class CameraModel:
     """Intrinsics of one camera.

@@ -25,9 +25,11 @@ blur, a rough calibration and the detectors' mask growth.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
-from .camera import CameraModel
+from .camera import CameraModel, cross3
 from .plane import PlaneHomography
 
 #: Factor and offset (px) that widen a geometric range: ``(lo * f - a, hi / f + a)``.
@@ -60,13 +62,23 @@ def sphere_outline_rays(centre, radius_mm: float, n: int = 48) -> np.ndarray:
         return np.full((n, 3), np.nan)
     d = c / dist
     helper = np.array([1.0, 0.0, 0.0]) if abs(d[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    e1 = np.cross(d, helper)
+    e1 = cross3(d, helper)
     e1 /= np.linalg.norm(e1)
-    e2 = np.cross(d, e1)
+    e2 = cross3(d, e1)
     alpha = np.arcsin(radius_mm / dist)
-    phi = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    cos_phi, sin_phi = _ring(n)
     return (np.cos(alpha) * d[None, :]
-            + np.sin(alpha) * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2))
+            + np.sin(alpha) * (cos_phi * e1 + sin_phi * e2))
+
+
+@lru_cache(maxsize=8)
+def _ring(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``cos(phi)``, ``sin(phi)`` ``(n, 1)`` of `n` angles evenly around a circle (read-only: a
+    sphere's outline asks the same few `n` several times a frame)."""
+    phi = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    c, s = np.cos(phi)[:, None], np.sin(phi)[:, None]
+    c.flags.writeable = s.flags.writeable = False
+    return c, s
 
 
 def sphere_image_diameter(camera: CameraModel, centre, diameter_mm: float, n: int = 48) -> float:
