@@ -86,14 +86,20 @@ def edge_softness(image, centre, radius, length, angle) -> float:
     spread = np.radians(np.linspace(-25, 25, 5))
     reach = 0.5 * length + 4.0
 
-    def steep(angles, r):
+    def sharpness(angles, r):
         rays = np.column_stack([np.cos(angles), np.sin(angles)])
-        v = edge_sharpness(image, centre, r, rays, reach)
+        return edge_sharpness(image, centre, r, rays, reach)
+
+    def steep(v):
         return float(np.nanmedian(v)) if np.isfinite(v).sum() >= 2 else np.nan
 
-    front = steep(angle + spread, radius + 0.5 * length)
-    back = steep(angle + np.pi + spread, radius + 0.5 * length)
-    sides = steep(np.concatenate([angle + np.pi / 2 + spread, angle - np.pi / 2 + spread]), radius)
+    # Both ends in one call (each ray's sharpness is its own: the same floats as one call
+    # an end, for less overhead).
+    ends = sharpness(np.concatenate([angle + spread, angle + np.pi + spread]),
+                     radius + 0.5 * length)
+    front, back = steep(ends[:len(spread)]), steep(ends[len(spread):])
+    sides = steep(sharpness(np.concatenate([angle + np.pi / 2 + spread,
+                                            angle - np.pi / 2 + spread]), radius))
     if not np.isfinite([front, back, sides]).all() or sides <= 0:
         return np.nan
     return float(max(front, back) / sides)
