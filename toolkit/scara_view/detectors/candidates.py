@@ -230,7 +230,7 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
             large += 1
             _keep(blobs, c, off, area, REJECTED_SIZE)
             continue
-        cone = None
+        cone = rays = None
         if camera is not None:
             outline = c.reshape(-1, 2).astype(np.float64) + off
             rays = pixel_rays(camera, outline)  # once, for the cone and the roundness
@@ -269,7 +269,8 @@ def find_candidates(hsv: np.ndarray, hsv_ranges, offset=(0.0, 0.0), *,
         if blobs is not None:
             cand.outline = c.reshape(-1, 2).astype(np.float64) + off
             # A smeared sphere's streak leaves its mid-exposure circle: that is not a merge.
-            cand.merged = smear is None and leaves_circle(cand.outline, uv, r, camera)
+            cand.merged = smear is None and leaves_circle(cand.outline, uv, r, camera,
+                                                          rays=rays)
         out.append(cand)
     if out:
         out.sort(key=lambda c: -c.score)

@@ -232,14 +232,16 @@ def plane_radius(camera, uv, radius: float) -> tuple[np.ndarray, float] | None:
     return axis, float(f * np.tan(min(radius / scale, 1.5)))
 
 
-def leaves_circle(outline, uv, radius: float, camera=None, share: float = 0.15) -> bool:
+def leaves_circle(outline, uv, radius: float, camera=None, share: float = 0.15,
+                  rays=None) -> bool:
     """Whether a blob's outline leaves the circle fitted to it: something of its colour touches it.
 
     A lone sphere's outline lies on its limb, or inside it where something
     hides part of it; an outline of which more than `share` lies beyond the
     fitted circle by over ``max(2 px, 0.2 radius)`` holds more than the
     sphere. With a camera it is judged on the tangent plane of the centre's
-    ray (`plane_radius`), where the sphere is round.
+    ray (`plane_radius`), where the sphere is round; `rays`, if given, are the
+    outline's `pixel_rays` (computed once by a caller that needs them too).
     """
     out = np.asarray(outline, dtype=np.float64).reshape(-1, 2)
     if len(out) < 8 or not np.isfinite(radius) or radius <= 0:
@@ -247,7 +249,7 @@ def leaves_circle(outline, uv, radius: float, camera=None, share: float = 0.15) 
     centre, rho = np.asarray(uv, dtype=np.float64), float(radius)
     if camera is not None:
         pr = plane_radius(camera, uv, radius)
-        g = None if pr is None else _to_plane(camera, out, pr[0])
+        g = None if pr is None else _to_plane(camera, out, pr[0], rays)
         if g is None:
             return False
         out, centre, rho = g, np.zeros(2), pr[1]
@@ -255,9 +257,9 @@ def leaves_circle(outline, uv, radius: float, camera=None, share: float = 0.15) 
     return bool(beyond.mean() > share)
 
 
-def _to_plane(camera, outline, axis):
+def _to_plane(camera, outline, axis, rays=None):
     """The outline on the tangent plane at `axis` (`silhouette.gnomonic`), or None."""
-    g = gnomonic(camera, outline, axis)
+    g = gnomonic(camera, outline, axis, rays=rays)
     return g if np.isfinite(g).all() else None
 
 
