@@ -34,6 +34,7 @@ finish the frame before, and the pipeline's step.
 
 from __future__ import annotations
 
+import gc
 from array import array
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -291,6 +292,7 @@ class _LiveRun:
         self.latencies = array("d")
         self.ended = "stopped"
         self.last: Frame | None = None
+        self.frozen = False  # `freeze_heap`
         self.recorder = None if record is None else LiveRecorder(
             record, template.root, source=source.name, force=force)
         self.flusher = self.encoders = self.publisher = None
@@ -355,11 +357,32 @@ class _LiveRun:
 
     def frames(self):
         """The frames the replay job processes: the newest each time it asks."""
+        self.freeze_heap()
         self.start_camera()  # the replay job is set up: the camera may come
         f = self.next_frame()
         while f is not None:
             yield f
             f = self.next_frame()
+
+    def freeze_heap(self) -> None:
+        """Leave what the set-up made out of the garbage collector's full passes (`gc.freeze`).
+
+        A full collection walks every object the process holds: after the imports
+        and the set-up about 150 000, 65-100 ms at 960x720 on the project's 2-core
+        machine, a stall of the frame loop (frames skipped, a latency two or three
+        frames long) whenever it comes. In a live run it comes when the objects kept
+        since the last one reach a quarter of those held (about one a frame at 30
+        frames/s: every 20 minutes or so). Frozen, the set-up's objects are not
+        walked: a full pass takes about 1 ms. Collected first when the camera is not
+        read yet, so that none of the set-up's garbage is kept; `close` unfreezes.
+        Nothing is done when the caller froze objects of its own.
+        """
+        if gc.get_freeze_count():
+            return
+        if not self.reader.started:
+            gc.collect()
+        gc.freeze()
+        self.frozen = True
 
     def image_size(self):
         """The calibration's size; without one, the first frame's (left in the slot)."""
@@ -430,6 +453,9 @@ class _LiveRun:
             if part is not None:
                 part.close()
         self.livelog.close(self.reader.outages, self.last)
+        if self.frozen:
+            gc.unfreeze()
+            self.frozen = False
 
     def result(self, job) -> LiveJobResult:
         pub, rec = self.publisher, self.recorder
