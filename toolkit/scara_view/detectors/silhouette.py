@@ -84,9 +84,10 @@ def outline_scale(camera, axis, half_angle: float, n: int = 48, eps: float = 1e-
     How far the outline moves in the image when the cone widens by ``eps``:
     converts an angular residual into pixels.
     """
-    a = cone_outline(camera, axis, half_angle - eps, n)
-    b = cone_outline(camera, axis, half_angle + eps, n)
-    return np.linalg.norm(b - a, axis=1) / (2 * eps)
+    # Both outlines through the lens in one call (each ray is projected on its own).
+    ab = camera.rays_to_pixel(np.concatenate([cone_rays(axis, half_angle - eps, n),
+                                              cone_rays(axis, half_angle + eps, n)]))
+    return np.linalg.norm(ab[n:] - ab[:n], axis=1) / (2 * eps)
 
 
 def fit_cone(rays, weights=None) -> tuple[np.ndarray, float]:
