@@ -177,8 +177,11 @@ def test_still_distractors_are_still_reported(exp_ii_distractors, monkeypatch):
     truth = list(csv.DictReader((exp_ii_distractors / "truth" / "distractors.csv").open()))
     want = {("tip" if d["kind"] == "tomato" else "base/elbow", round(float(d["u"])),
              round(float(d["v"]))) for d in truth}
-    for lines in (run_replay_job(Session(exp_ii_distractors), resolve_specs()).colour,
-                  _info_lines(exp_ii_distractors)):
+    replayed = run_replay_job(Session(exp_ii_distractors), resolve_specs()).colour
+    # live's: the same frames looked at on a worker thread, in order: the same lines
+    assert run_replay_job(Session(exp_ii_distractors), resolve_specs(),
+                          sanity_worker=True).colour == replayed
+    for lines in (replayed, _info_lines(exp_ii_distractors)):
         got = set()
         for x in lines:
             who, u, v = re.match(r"(\S+): a blob .* sits still at \((\d+), (\d+)\)", x).groups()

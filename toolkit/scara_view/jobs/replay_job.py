@@ -15,8 +15,10 @@ is kept with every processed row.
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -170,6 +172,40 @@ def check_setup(session: Session) -> list[str]:
     return warnings
 
 
+class _OffLoop:
+    """A consumer called on a worker thread of its own, a frame at a time and in order.
+
+    Each call waits for the one before, so that at most one frame is in hand
+    and the consumer sees the frames as it would on the loop's thread; `close`
+    waits for the last (and raises what the consumer raised).
+    """
+
+    def __init__(self, consume: Callable, name: str):
+        self.consume = consume
+        self._pool = ThreadPoolExecutor(1, thread_name_prefix=name)
+        self._pending: Future | None = None
+
+    def __call__(self, frame, estimates, enc) -> None:
+        self._wait()
+        self._pending = self._pool.submit(self.consume, frame, estimates, enc)
+
+    def _wait(self) -> None:
+        pending, self._pending = self._pending, None
+        if pending is not None:
+            pending.result()
+
+    def close(self, check: bool = True) -> None:
+        """Wait for the last frame and stop the worker; `check`: raise what the consumer
+        raised (not while the job is failing anyway: its own error is the one to see)."""
+        try:
+            self._wait()
+        except Exception:
+            if check:
+                raise
+        finally:
+            self._pool.shutdown()
+
+
 def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
                    frames: FrameRange | None = None, recording=None,
                    log: LogOptions = LogOptions(), export=None,
@@ -179,7 +215,8 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
                    offsets: OffsetRequest | None = None,
                    offline: OfflineOptions | None = None,
                    source: Iterable[Frame] | None = None,
-                   consumers: Sequence[Callable] = ()) -> ReplayJobResult:
+                   consumers: Sequence[Callable] = (),
+                   sanity_worker: bool = False) -> ReplayJobResult:
     """Stream `session` through `specs`, logging to `recording` and writing `export`.
 
     Parameters
@@ -220,6 +257,11 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
         Called as ``consumer(frame, estimates, encoder)`` per frame before the
         recording and the export (a live publisher: as soon as the estimates
         are made).
+    sanity_worker : bool
+        Look at the frames' colours (`tune.sanity`: a reduced copy of each
+        frame, 2-3.5 ms of CPU at 960x720) on a worker thread, frame by frame
+        and in order, instead of the loop's: the same lines, and a loop that
+        is free sooner for the next frame (a live camera's).
 
     Returns
     -------
@@ -301,8 +343,11 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
 
         consumers.append(checkpoint)
     sanity = colour_sanity(session)
+    checker = None
     if sanity is not None:
-        consumers.append(sanity.consume)
+        if sanity_worker:
+            checker = _OffLoop(sanity.consume, "scara-view-sanity")
+        consumers.append(checker if checker is not None else sanity.consume)
     t0 = time.perf_counter()
     try:
         result = replay(session, pipes, start=frames.start, stop=frames.stop, step=frames.step,
@@ -330,8 +375,12 @@ def run_replay_job(session: Session, specs: Sequence[PipelineSpec], *,
             writer.abort()
         raise
     finally:
-        if logger is not None:
-            logger.close()
+        try:
+            if checker is not None:  # before the lines are read
+                checker.close(check=sys.exc_info()[0] is None)
+        finally:
+            if logger is not None:
+                logger.close()
     if writer is not None:
         writer.close()
     rows = report_rows(result, label=label, estimates=found.estimates, applied=found.applied,

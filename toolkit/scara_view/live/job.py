@@ -272,7 +272,11 @@ def run_live_job(template: LiveSession, specs: Sequence[PipelineSpec], source: S
                        # Live is causal: no offline pass, whose smoothing and filling would
                        # hold the series, the world view and the export a piece behind.
                        # `replay` of the recording gives the offline estimates.
-                       offline=OfflineOptions(max_fill=0)))
+                       offline=OfflineOptions(max_fill=0),
+                       # The colour check's frame reduction off the frame loop's thread: it
+                       # would hold the loop 2-3.5 ms a frame after the line, when the next
+                       # frame may be waiting.
+                       sanity_worker=True))
 
 
 class _LiveRun:
