@@ -25,7 +25,7 @@ which is also how distractors (a tomato, a leaf) are turned away.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -54,12 +54,22 @@ class SearchHint:
     apparent radius at ``uv`` (`geometry.marker_size.apparent_radius_px`, times
     the marker's measured scale over it: `sizes.SizeScale`): a
     detector that separates a marker from a blob of its colour looks for a
-    sphere of that size (`detectors.merged`).
+    sphere of that size (`detectors.merged`), and measures a sphere smeared
+    by motion as one of that size (`detectors.smear`).
+
+    ``motion_px``, when the tracker estimates the marker's velocity (a
+    camera-rate session), is how far it moves over the time since the last
+    frame (velocity times that time, pixels, ``(2,)``), ``motion_sd_px`` the
+    largest standard deviation of that: an exposure is never longer than the
+    time between frames, so a smear longer than that, or across it, is not the
+    marker's (`detectors.smear.capsule_roundness`).
     """
 
     uv: np.ndarray
     radius: float
     marker_radius_px: float | None = None
+    motion_px: np.ndarray | None = None
+    motion_sd_px: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -149,6 +159,11 @@ class Detector(ABC):
     name: ClassVar[str] = ""
     #: Whether `detect` takes ``known`` (a sequence of `KnownBlob`); see the module docstring.
     takes_known: ClassVar[bool] = False
+    #: ``marker_radii(name, uv) -> (lo, hi) | None``: the radii (px) the marker may have at a
+    #: raw pixel, from the rig's calibration and the marker's measured scale (what the pipeline
+    #: keeps: `sizes.radius_bounds`), or None where nothing knows them. The pipeline sets it;
+    #: a detector may use it where no hint gives the size: a whole-frame search.
+    marker_radii: Callable[[str, np.ndarray], tuple[float, float] | None] | None = None
 
     def __init__(self, markers: Sequence[MarkerSpec], image_size: tuple[int, int],
                  camera: CameraModel | None = None, **options):

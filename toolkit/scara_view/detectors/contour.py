@@ -88,6 +88,7 @@ from .candidates import (  # noqa: F401  (re-exported: the measurement's steps, 
     RUN_ON_RETRY,
     Candidate,
     clean_mask,
+    drop_mirror_images,
     drop_out_of_view,
     find_candidates,
     observation,
@@ -166,6 +167,10 @@ class ContourDetector(Detector):
         Measure a marker merged with something of its colour from its own
         arc of the blob (`merged`; needs the tracker's prediction), or turn
         it away as ``merged``; default True (False with ``preset='paper'``).
+    mirrors : bool
+        Drop a candidate that is a ball's mirror image in a glossy surface,
+        right under the ball (`reflection.mirror_images`); default True
+        (False with ``preset='paper'``).
     """
 
     name = "contour"
@@ -177,7 +182,7 @@ class ContourDetector(Detector):
                  close_px: int | None = None, grow=_UNSET, coarse: int | None = None,
                  preset: str | None = None, min_diameter_px: float | None = None,
                  max_diameter_px: float | None = None, separate: bool | None = None,
-                 **options):
+                 mirrors: bool | None = None, **options):
         super().__init__(markers, image_size, camera, **options)
         if preset not in (None, "paper"):
             raise ValueError(f"unknown contour preset {preset!r}; valid: paper")
@@ -190,6 +195,7 @@ class ContourDetector(Detector):
         if separate is None:
             separate = preset != "paper"
         self.separate = bool(separate)
+        self.mirrors = bool(preset != "paper" if mirrors is None else mirrors)
         centre = "limb" if centre is None else centre
         grow = (0.7, 0.3) if grow is _UNSET else grow
         self.preset = preset
@@ -219,13 +225,13 @@ class ContourDetector(Detector):
         cache = FrameCache(frame.image)
         hints = hints or {}
 
-        def search(win, spec):
+        def search(win, spec, hint=None):
             h, w = win.shape
             blobs = [] if self.separate else None  # turned away as a whole: merged?
             if self.coarse > 1 and h * w > COARSE_MIN_PIXELS:
-                cands, why = self._coarse_to_fine(frame.image, cache, win, spec, known, blobs)
+                cands, why = self._coarse_to_fine(frame.image, cache, win, spec, known, blobs, hint)
             else:
-                cands, why = self._measure(frame.image, cache, win, spec, blobs)
+                cands, why = self._measure(frame.image, cache, win, spec, blobs, hint)
             return (*drop_out_of_view(cands, why, self.camera), blobs or [])
 
         def observe(name, got):
@@ -237,28 +243,33 @@ class ContourDetector(Detector):
                     # and a textured surface of its colour (a circuit board, a carpet) is
                     # outlines with arcs of every size in the wide range.
                     blobs = []
-                cands, why = separate_merged(frame.image, cands, why, blobs, hints.get(name),
-                                             self.diameters[name], self.camera)
+                sizes = self.marker_radii
+                cands, why = separate_merged(
+                    frame.image, cands, why, blobs, hints.get(name), self.diameters[name],
+                    self.camera, None if sizes is None else (lambda uv: sizes(name, uv)))
+            if self.mirrors:
+                cands = drop_mirror_images(frame.image, cands)
             return observation(name, *within_size(cands, why, self.diameters[name]))
 
-        return windowed_search(self, hints, markers, search, observe)
+        return windowed_search(self, hints, markers, search, observe, sized=True)
 
-    def _measure(self, image, cache, win: Window, spec, blobs=None) -> tuple[list[Candidate], str]:
+    def _measure(self, image, cache, win: Window, spec, blobs=None, hint=None
+                 ) -> tuple[list[Candidate], str]:
         return find_candidates(
             cache.hsv(win), spec.hsv_ranges, win.offset, diameter_px=self.diameter_px,
             min_area=self.min_area, min_circularity=self.min_circularity, centre=self.centre,
             grow=self.grow, open_px=self.open_px, close_px=self.close_px, image=image,
             interior_edges=win.interior_edges(self.image_size), camera=self.camera,
-            blobs=blobs)
+            blobs=blobs, hint=hint)
 
-    def _coarse_to_fine(self, image, cache, win: Window, spec, known=(), blobs=None
+    def _coarse_to_fine(self, image, cache, win: Window, spec, known=(), blobs=None, hint=None
                         ) -> tuple[list[Candidate], str]:
         """Large windows: colour blobs found on a subsampled copy, each measured at full
         scale (`search.coarse_to_fine`), but those on a `known` blob."""
         return coarse_to_fine(cache, win, spec.hsv_ranges, self.coarse, self.diameter_px,
                               self.min_area,
-                              lambda sub: self._measure(image, cache, sub, spec, blobs), known,
-                              large=blobs is not None)
+                              lambda sub: self._measure(image, cache, sub, spec, blobs, hint),
+                              known, large=blobs is not None)
 
 
 #: The shallower regrowth tried when a blob runs on (a marker touching a darker thing of its hue).

@@ -232,7 +232,8 @@ def on_known(uv, known: Sequence[KnownBlob], hit: list) -> bool:
     return bool(on)
 
 
-def windowed_search(det: Detector, hints, markers, search, observe) -> dict[str, MarkerObservation]:
+def windowed_search(det: Detector, hints, markers, search, observe, sized: bool = False
+                    ) -> dict[str, MarkerObservation]:
     """Search each requested marker in its window, once per (window, colour).
 
     Base and elbow share a colour: when their windows coincide (both searched
@@ -249,6 +250,10 @@ def windowed_search(det: Detector, hints, markers, search, observe) -> dict[str,
         ``search(window, spec) -> result``.
     observe : callable
         ``observe(name, result) -> MarkerObservation``.
+    sized : bool
+        Call ``search(window, spec, hint)`` with the marker's hint (None without one: what
+        it says of the marker's size and motion, `base.SearchHint`): markers searched with
+        hints never share a search.
     """
     done: dict[tuple, object] = {}
     out = {}
@@ -260,8 +265,11 @@ def windowed_search(det: Detector, hints, markers, search, observe) -> dict[str,
             out[name] = MarkerObservation.miss(name, why)
             continue
         key = (win.x0, win.y0, win.x1, win.y1, spec.hsv_array().tobytes())
+        hint = (hints or {}).get(name) if sized else None
+        if hint is not None:
+            key += (name,)
         if key not in done:
-            done[key] = search(win, spec)
+            done[key] = search(win, spec, hint) if sized else search(win, spec)
         out[name] = observe(name, done[key])
     return out
 

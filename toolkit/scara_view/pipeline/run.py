@@ -33,6 +33,7 @@ from ..detectors.sizes import (
     SizeScale,
     drop_misfits,
     marker_sizes,
+    radius_bounds,
 )
 from ..geometry.camera import CameraModel
 from ..geometry.kinematics import JOINT_ROLES, forward_kinematics, inverse_kinematics, joint_angles
@@ -106,6 +107,17 @@ def _chosen_radius(o: MarkerObservation) -> float:
     d = np.hypot(*(cands - np.asarray(o.uv, dtype=np.float64)).T)
     i = int(np.argmin(d))
     return float(radii[i]) if d[i] < 1e-6 else float("nan")
+
+
+def _motion(state, since) -> tuple[np.ndarray | None, float]:
+    """``(motion_px, motion_sd_px)`` of a `SearchHint`: the tracker's velocity times the time
+    since the last frame, and the largest standard deviation of that; ``(None, nan)`` when the
+    tracker has no velocity."""
+    v = np.asarray(getattr(state, "velocity", np.full(2, np.nan)), dtype=np.float64)
+    if since is None or not since > 0 or not np.all(np.isfinite(v)):
+        return None, float("nan")
+    sd = _sigma(getattr(state, "velocity_cov", np.full((2, 2), np.nan)))
+    return v * since, (sd * since if np.isfinite(sd) else float("nan"))
 
 
 def _sigma(cov) -> float:
@@ -277,8 +289,11 @@ class Pipeline:
         # what a size is judged against (`sizes.drop_misfits`, `SearchHint.marker_radius_px`).
         self._size_scale = {m.name: SizeScale() for m in manifest.markers}
         self._expected = ExpectedRadii(self.camera, self.plane)  # the calibration's, kept
+        # The sizes a marker may have anywhere, for a detector's search without a window.
+        self.detector.marker_radii = self._marker_radii
         self._elbow_suspect = False
         self._frame_index = -1
+        self._prev_t: float | None = None  # the last frame's time: what a smear may span
         # Search windows are at least a few marker sizes and at most half the frame.
         w, h = self.image_size
         self._min_radius = 0.03 * max(w, h)
@@ -329,12 +344,14 @@ class Pipeline:
         # prediction is within tens of pixels on smooth motion. What is not found
         # there (or is turned away by the geometry) is searched over the whole frame.
         hints = {}
+        since = None if self._prev_t is None else float(frame.t) - self._prev_t
+        self._prev_t = float(frame.t)
         for m in self.tracked:
             p = prior.get(m)
             if p is not None and p.status != LOST and np.all(np.isfinite(p.uv)):
                 r = self._search_radius(_sigma(p.cov))
                 hints[m] = SearchHint(np.asarray(p.uv, dtype=np.float64), float(r),
-                                      self._marker_radius(m, p.uv))
+                                      self._marker_radius(m, p.uv), *_motion(p, since))
         wanted = list(self.tracked)
         if need_base and base_name not in wanted:
             wanted.insert(0, base_name)
@@ -435,6 +452,15 @@ class Pipeline:
         scale = self._size_scale[m].value
         exp = self._expected(self._spec[m], uv)
         return None if scale is None or exp is None else exp * scale
+
+    def _marker_radii(self, m: str, uv) -> tuple[float, float] | None:
+        """The radii (px) marker `m` may have at `uv` (`sizes.radius_bounds`): what
+        `_associate` keeps of a candidate there; None without a calibration."""
+        exp = self._expected(self._spec[m], uv)
+        if exp is None:
+            return None
+        lo, hi = radius_bounds(exp, self._size_scale[m].value)
+        return float(lo), float(hi)
 
     def _known_blobs(self, need_base: bool) -> list[KnownBlob]:
         """The locked base's blob, for a whole-frame search that need not measure it again.
