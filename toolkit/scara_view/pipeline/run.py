@@ -29,9 +29,9 @@ from ..detectors.base import (
 )
 from ..detectors.sizes import (
     RADII_ROUGH,
+    ExpectedRadii,
     SizeScale,
     drop_misfits,
-    expected_radius,
     marker_sizes,
     radius_bounds,
 )
@@ -288,6 +288,7 @@ class Pipeline:
         # Each marker's measured size over the calibration's, from frames whose chain closed:
         # what a size is judged against (`sizes.drop_misfits`, `SearchHint.marker_radius_px`).
         self._size_scale = {m.name: SizeScale() for m in manifest.markers}
+        self._expected = ExpectedRadii(self.camera, self.plane)  # the calibration's, kept
         # The sizes a marker may have anywhere, for a detector's search without a window.
         self.detector.marker_radii = self._marker_radii
         self._elbow_suspect = False
@@ -440,7 +441,7 @@ class Pipeline:
                 self._verified[m] = True
                 if not obs[m].extra.get(RADII_ROUGH, False):
                     self._size_scale[m].add(_chosen_radius(obs[m]), self._spec[m], obs[m].uv,
-                                            self.camera, self.plane)
+                                            expected=self._expected)
                 self._memory.learn(m, obs[m].candidates, obs[m].uv, frame.index,
                                    obs[m].radius_px)
 
@@ -449,15 +450,13 @@ class Pipeline:
         or None until that scale is known (a wrong diameter_mm or plane would otherwise make
         the marker itself look merged or too large)."""
         scale = self._size_scale[m].value
-        exp = expected_radius(self._spec[m], np.asarray(uv, dtype=np.float64), self.camera,
-                              self.plane)
+        exp = self._expected(self._spec[m], uv)
         return None if scale is None or exp is None else exp * scale
 
     def _marker_radii(self, m: str, uv) -> tuple[float, float] | None:
         """The radii (px) marker `m` may have at `uv` (`sizes.radius_bounds`): what
         `_associate` keeps of a candidate there; None without a calibration."""
-        exp = expected_radius(self._spec[m], np.asarray(uv, dtype=np.float64), self.camera,
-                              self.plane)
+        exp = self._expected(self._spec[m], uv)
         if exp is None:
             return None
         lo, hi = radius_bounds(exp, self._size_scale[m].value)
@@ -484,7 +483,8 @@ class Pipeline:
         cam, plane = self.camera, self.plane
         # A candidate of another size than the marker's where it lies is not the marker.
         for m in (elbow_name, tip_name):
-            obs[m] = drop_misfits(obs[m], self._spec[m], cam, plane, self._size_scale[m].value)
+            obs[m] = drop_misfits(obs[m], self._spec[m], cam, plane, self._size_scale[m].value,
+                                  expected=self._expected)
 
         def pr(m):
             p = prior.get(m)
