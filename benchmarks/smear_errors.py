@@ -219,20 +219,23 @@ def _deg(x):
     return np.degrees(np.abs((np.asarray(x) + np.pi) % (2 * np.pi) - np.pi))
 
 
-def stats(err_deg) -> str:
-    e = np.asarray(err_deg, float)
-    e = e[np.isfinite(e)]
-    if not e.size:
-        return "-"
-    return f"{e.mean():.3f} / {np.percentile(e, 95):.3f} / {e.max():.2f}"
-
-
-def pstats(x) -> str:
+def _summary(x, centre, digits: int) -> str:
+    """``centre / p95 / max`` of the finite values of `x`, or "-"."""
     x = np.asarray(x, float)
     x = x[np.isfinite(x)]
     if not x.size:
         return "-"
-    return f"{np.median(x):.2f} / {np.percentile(x, 95):.2f} / {x.max():.2f}"
+    return f"{centre(x):.{digits}f} / {np.percentile(x, 95):.{digits}f} / {x.max():.2f}"
+
+
+def stats(err_deg) -> str:
+    """Angle errors (degrees): mean / p95 / max."""
+    return _summary(err_deg, np.mean, 3)
+
+
+def pstats(x) -> str:
+    """Pixel errors: median / p95 / max."""
+    return _summary(x, np.median, 2)
 
 
 def print_report(name, spec, truth, rows, top: int):
