@@ -33,6 +33,7 @@ angles and on polished or wet surfaces.
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 #: Largest difference of hue between a mirror image and its ball (OpenCV's 0-180 scale).
@@ -48,39 +49,39 @@ SIZE_TOL = 0.2
 FAINTER = 0.8
 
 
-def disc_chroma(image: np.ndarray, uv, radius: float, share: float = 0.6) -> float:
-    """Median chroma ``max - min`` of the BGR channels (0-255) within ``share * radius`` of
-    `uv`; NaN off the image."""
-    h, w = image.shape[:2]
-    r = max(1.0, share * float(radius))
-    x0, x1 = int(np.floor(uv[0] - r)), int(np.ceil(uv[0] + r)) + 1
-    y0, y1 = int(np.floor(uv[1] - r)), int(np.ceil(uv[1] + r)) + 1
-    x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, w), min(y1, h)
-    if x1 <= x0 or y1 <= y0:
-        return float("nan")
-    patch = image[y0:y1, x0:x1].astype(np.int16)
-    chroma = patch.max(axis=2) - patch.min(axis=2)
-    yy, xx = np.mgrid[y0:y1, x0:x1]
-    inside = (xx - uv[0]) ** 2 + (yy - uv[1]) ** 2 <= r * r
-    if not inside.any():
-        return float("nan")
-    return float(np.median(chroma[inside]))
-
-
-def disc_hue(image: np.ndarray, uv, radius: float, share: float = 0.6) -> float:
-    """Circular mean hue (OpenCV's 0-180 scale) within ``share * radius`` of `uv`; NaN off the
-    image."""
-    import cv2
-
+def _disc(image: np.ndarray, uv, radius: float, share: float):
+    """The pixels of `image` within ``share * radius`` of `uv`: ``(patch, inside)``, the
+    bounding patch and its mask, or None where the disc misses the image."""
     h, w = image.shape[:2]
     r = max(1.0, share * float(radius))
     x0, x1 = max(int(np.floor(uv[0] - r)), 0), min(int(np.ceil(uv[0] + r)) + 1, w)
     y0, y1 = max(int(np.floor(uv[1] - r)), 0), min(int(np.ceil(uv[1] + r)) + 1, h)
     if x1 <= x0 or y1 <= y0:
-        return float("nan")
-    hue = cv2.cvtColor(np.ascontiguousarray(image[y0:y1, x0:x1]), cv2.COLOR_BGR2HSV)[..., 0]
+        return None
     yy, xx = np.mgrid[y0:y1, x0:x1]
     inside = (xx - uv[0]) ** 2 + (yy - uv[1]) ** 2 <= r * r
+    return (image[y0:y1, x0:x1], inside) if inside.any() else None
+
+
+def disc_chroma(image: np.ndarray, uv, radius: float, share: float = 0.6) -> float:
+    """Median chroma ``max - min`` of the BGR channels (0-255) within ``share * radius`` of
+    `uv`; NaN off the image."""
+    disc = _disc(image, uv, radius, share)
+    if disc is None:
+        return float("nan")
+    patch, inside = disc
+    patch = patch.astype(np.int16)
+    return float(np.median((patch.max(axis=2) - patch.min(axis=2))[inside]))
+
+
+def disc_hue(image: np.ndarray, uv, radius: float, share: float = 0.6) -> float:
+    """Circular mean hue (OpenCV's 0-180 scale) within ``share * radius`` of `uv`; NaN off the
+    image."""
+    disc = _disc(image, uv, radius, share)
+    if disc is None:
+        return float("nan")
+    patch, inside = disc
+    hue = cv2.cvtColor(np.ascontiguousarray(patch), cv2.COLOR_BGR2HSV)[..., 0]
     a = hue[inside].astype(np.float64) * (np.pi / 90.0)
     return float(np.degrees(np.arctan2(np.sin(a).mean(), np.cos(a).mean())) / 2.0) % 180.0
 
